@@ -1,0 +1,10 @@
+# Build options, all prefixed STIPPLE_. Optional SDKs default to ON where found.
+option(STIPPLE_BUILD_TESTS "Build the GoogleTest suite" ON)
+option(STIPPLE_BUILD_BENCH "Build Google Benchmark microbenchmarks" ON)
+option(STIPPLE_WARNINGS_AS_ERRORS "Treat compiler warnings as errors (CI)" OFF)
+option(STIPPLE_ENABLE_ASAN "Build with AddressSanitizer + UndefinedBehaviorSanitizer" OFF)
+option(STIPPLE_ENABLE_TSAN "Build with ThreadSanitizer" OFF)
+set(STIPPLE_WITH_ARAVIS "AUTO" CACHE STRING "Aravis GigE/USB3 Vision driver: AUTO, ON or OFF")
+set(STIPPLE_WITH_LIBCAMERA "AUTO" CACHE STRING "libcamera driver: AUTO, ON or OFF")
+set_property(CACHE STIPPLE_WITH_ARAVIS PROPERTY STRINGS AUTO ON OFF)
+set_property(CACHE STIPPLE_WITH_LIBCAMERA PROPERTY STRINGS AUTO ON OFF)

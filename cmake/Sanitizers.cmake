@@ -1,0 +1,12 @@
+# Sanitizers apply to the whole build so that every library is instrumented.
+if(STIPPLE_ENABLE_ASAN AND STIPPLE_ENABLE_TSAN)
+  message(FATAL_ERROR "STIPPLE_ENABLE_ASAN and STIPPLE_ENABLE_TSAN cannot be combined")
+endif()
+if(STIPPLE_ENABLE_ASAN)
+  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+if(STIPPLE_ENABLE_TSAN)
+  add_compile_options(-fsanitize=thread -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=thread)
+endif()

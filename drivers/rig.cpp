@@ -1,0 +1,70 @@
+#include "drivers/rig.hpp"
+
+#include <spdlog/spdlog.h>
+
+#include "common/types/error.hpp"
+#include "drivers/calibration.hpp"
+
+namespace stipple::drivers {
+
+std::vector<std::string> rig_driver_names() {
+  return {"replay"};
+}
+
+Rig::Rig(const RigOptions& options) {
+  if (options.driver == "replay") {
+    capture_ = open_capture(options.replay.path);
+    calibration_ = capture_->calibration;
+    if (!options.calibration.empty()) {
+      calibration_ = load_calibration(options.calibration);
+      if (calibration_.image_size != capture_->calibration.image_size)
+        throw InputError(options.calibration.string(), "image size differs from the capture's images");
+    }
+    name_ = capture_->manifest.rig;
+    cameras_ = make_replay_cameras(options.replay, *capture_);
+    // Recorded pairs replay as recorded: by frame id, with the offset of the first pair.
+    sync_options_.by = PairBy::FrameId;
+    if (!capture_->manifest.pairs.empty()) {
+      const auto& p = capture_->manifest.pairs.front();
+      sync_options_.right_id_offset = static_cast<int64_t>(p.right.frame_id) - static_cast<int64_t>(p.left.frame_id);
+    }
+  } else {
+    std::string names;
+    for (const auto& n : rig_driver_names()) names += (names.empty() ? "" : ", ") + n;
+    throw InputError("driver", "unknown driver \"" + options.driver + "\" (this build has: " + names + ")");
+  }
+  if (options.sync) sync_options_ = *options.sync;
+}
+
+Rig::~Rig() {
+  stop();
+}
+
+void Rig::start(RigSynchronizer::PairSink sink) {
+  sync_ = std::make_unique<RigSynchronizer>(sync_options_, std::move(sink));
+  for (auto& cam : cameras_) {
+    spdlog::info("rig {}: starting {}", name_, cam->describe());
+    cam->start([this](Frame&& f) { sync_->push(std::move(f)); });
+  }
+}
+
+void Rig::stop() {
+  for (auto& cam : cameras_) cam->stop();
+  if (sync_) sync_->flush();
+}
+
+bool Rig::finished() const {
+  for (const auto& cam : cameras_)
+    if (cam->state() != DriverState::Finished) return false;
+  return true;
+}
+
+RigStatus Rig::status() const {
+  RigStatus s;
+  for (size_t i = 0; i < cameras_.size() && i < 2; ++i)
+    s.cameras[i] = {cameras_[i]->describe(), cameras_[i]->state(), cameras_[i]->counters()};
+  if (sync_) s.sync = sync_->counters();
+  return s;
+}
+
+}  // namespace stipple::drivers

@@ -1,0 +1,15 @@
+# stipple::pipeline — one file pair per stage, the samplers, the runner. Includes
+# nothing of drivers, config, daemon or tools (checked by tests/include_rules).
+add_library(stipple_pipeline STATIC
+  rectify.cpp
+  match.cpp
+  triangulate.cpp
+  naive2d.cpp
+  sampler.cpp
+  pipeline.cpp
+  runner.cpp)
+add_library(stipple::pipeline ALIAS stipple_pipeline)
+target_link_libraries(stipple_pipeline
+  PUBLIC stipple::types opencv_core
+  PRIVATE opencv_imgproc opencv_calib3d opencv_ximgproc Eigen3::Eigen spdlog::spdlog Threads::Threads)
+stipple_set_warnings(stipple_pipeline)

@@ -1,0 +1,11 @@
+#pragma once
+// The subcommands of the `stipple` tool. Each adds itself to the app and sets
+// `exit_code` when it runs. Errors: InputError (exit 2) propagates to main.
+#include <CLI/CLI.hpp>
+
+namespace stipple::tools {
+
+void add_sub_command(CLI::App& app, int& exit_code);     // stipple sub
+void add_sample_command(CLI::App& app, int& exit_code);  // stipple sample
+
+}  // namespace stipple::tools

@@ -65,6 +65,12 @@ Naive2dResult naive2d_sample(const std::vector<int>& darts, int width, int heigh
     r.radius_px = 0.5;
     return r;
   }
+  if (want == 1) {
+    // Any radius fits one sample: report the image diagonal.
+    r.pixels = {darts.front()};
+    r.radius_px = std::hypot(width, height) / 2;
+    return r;
+  }
   DartPass pass(width, height);
   std::vector<int> out;
   // Largest integer d2 with count(d2) >= want. d2 = 1 accepts every dart (distinct
@@ -80,10 +86,12 @@ Naive2dResult naive2d_sample(const std::vector<int>& darts, int width, int heigh
       return r;
     }
     ++r.passes;
-    if (pass.run(darts, guess, want, out) >= want) {
+    // Beyond the image diagonal every dart conflicts with the first: at most one fits.
+    const int64_t beyond = int64_t{width} * width + int64_t{height} * height + 1;
+    if (guess < beyond && pass.run(darts, guess, want, out) >= want) {
       lo = guess;
       r.pixels = out;
-      guess = guess * 2;
+      guess = std::min(guess * 2, beyond);
     } else {
       hi = guess;
     }

@@ -1,1 +1,46 @@
+# GoogleTest suites mirroring the source tree, integration tests with real processes
+# and sockets, and repository checks. Test data and its provenance: tests/data/README.md.
+include(GoogleTest)
 
+add_library(stipple_test_support STATIC support/test_support.cpp pipeline/middlebury.cpp)
+target_include_directories(stipple_test_support PUBLIC ${STIPPLE_ROOT})
+target_compile_definitions(stipple_test_support PUBLIC
+  STIPPLE_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data"
+  STIPPLE_SOURCE_DIR="${STIPPLE_ROOT}"
+  STIPPLE_STIPPLED="$<TARGET_FILE:stippled>"
+  STIPPLE_STIPPLE="$<TARGET_FILE:stipple>")
+target_link_libraries(stipple_test_support PUBLIC stipple::drivers stipple::pipeline opencv_core opencv_imgcodecs
+  GTest::gtest)
+
+# stipple_test(<name> SOURCES ... LIBS ... [LABELS ...])
+function(stipple_test name)
+  cmake_parse_arguments(T "" "" "SOURCES;LIBS;LABELS" ${ARGN})
+  add_executable(${name} ${T_SOURCES})
+  target_link_libraries(${name} PRIVATE stipple_test_support ${T_LIBS} GTest::gtest_main)
+  stipple_set_warnings(${name})
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS "${T_LABELS}")
+endfunction()
+
+stipple_test(common_test
+  SOURCES common/json_reader_test.cpp common/samples_message_test.cpp
+  LIBS stipple::common stipple::wire nlohmann_json::nlohmann_json
+  LABELS unit)
+stipple_test(config_test SOURCES config/config_test.cpp LIBS stipple::config LABELS unit)
+stipple_test(drivers_test
+  SOURCES drivers/calibration_test.cpp drivers/capture_test.cpp drivers/rig_sync_test.cpp drivers/replay_test.cpp
+  LIBS stipple::drivers opencv_calib3d opencv_imgcodecs
+  LABELS unit)
+stipple_test(pipeline_test
+  SOURCES pipeline/match_triangulate_test.cpp pipeline/naive2d_test.cpp
+  LIBS stipple::pipeline opencv_imgproc
+  LABELS unit)
+stipple_test(tools_test SOURCES tools/ply_test.cpp tools/cli_test.cpp LIBS stipple::cli nlohmann_json::nlohmann_json LABELS unit)
+add_dependencies(tools_test stipple stippled)
+stipple_test(integration_test
+  SOURCES integration/daemon_replay_test.cpp
+  LIBS stipple::wire cppzmq
+  LABELS integration)
+add_dependencies(integration_test stipple stippled)
+
+add_test(NAME include_rules COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/include_rules.py ${STIPPLE_ROOT})
+set_tests_properties(include_rules PROPERTIES LABELS repo)

@@ -1,0 +1,154 @@
+#include <gtest/gtest.h>
+
+#include <condition_variable>
+#include <fstream>
+#include <mutex>
+#include <thread>
+
+#include "drivers/calibration.hpp"
+#include "drivers/rig.hpp"
+#include "tests/support/test_support.hpp"
+
+namespace stipple::drivers {
+namespace {
+namespace fs = std::filesystem;
+
+// A capture of `n` small pairs whose pixels encode the pair index.
+fs::path make_capture(const test::TempDir& tmp, int n, int64_t right_id_offset = 3) {
+  const auto calib = load_middlebury_calibration(test::middlebury_dir("ArtL") / "calib.txt");
+  CaptureManifest header;
+  header.rig = "unit";
+  header.cameras[0] = {"L", "Mono8", 8};
+  header.cameras[1] = {"R", "Mono8", 8};
+  CaptureWriter w(tmp / "cap", header, calib);
+  for (int i = 0; i < n; ++i) {
+    FramePair p;
+    p.capture_id = static_cast<uint64_t>(i);
+    p.left.image = cv::Mat(calib.image_size, CV_8UC1, cv::Scalar(i));
+    p.right.image = cv::Mat(calib.image_size, CV_8UC1, cv::Scalar(i));
+    p.left.frame_id = 100 + static_cast<uint64_t>(i);
+    p.right.frame_id = 100 + static_cast<uint64_t>(i + right_id_offset);
+    p.left.timestamp_ns = 1'000'000'000 + i * 20'000'000;
+    p.right.timestamp_ns = p.left.timestamp_ns + 1000;
+    w.append(p);
+  }
+  return tmp / "cap";
+}
+
+struct Collected {
+  std::mutex m;
+  std::condition_variable cv;
+  std::vector<FramePair> pairs;
+  RigSynchronizer::PairSink sink() {
+    return [this](FramePair&& p) {
+      std::lock_guard l(m);
+      pairs.push_back(std::move(p));
+      cv.notify_all();
+    };
+  }
+  bool wait_for(size_t n, std::chrono::seconds timeout = std::chrono::seconds(20)) {
+    std::unique_lock l(m);
+    return cv.wait_for(l, timeout, [&] { return pairs.size() >= n; });
+  }
+};
+
+TEST(Replay, DeliversEveryPairInOrderThroughTheSynchronizer) {
+  test::TempDir tmp;
+  RigOptions o;
+  o.replay.path = make_capture(tmp, 5);
+  o.replay.pace = ReplayPace::AsFastAsPossible;
+  Rig rig(o);
+  Collected got;
+  rig.start(got.sink());
+  ASSERT_TRUE(got.wait_for(5));
+  for (int i = 0; i < 50 && !rig.finished(); ++i) std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  EXPECT_TRUE(rig.finished());
+  rig.stop();
+  ASSERT_EQ(got.pairs.size(), 5u);
+  for (size_t i = 0; i < 5; ++i) {
+    EXPECT_EQ(got.pairs[i].capture_id, i);
+    EXPECT_EQ(got.pairs[i].left.image.at<uint8_t>(0, 0), i);
+    EXPECT_EQ(got.pairs[i].right.image.at<uint8_t>(0, 0), i);
+    EXPECT_EQ(got.pairs[i].right.frame_id, got.pairs[i].left.frame_id + 3);
+    EXPECT_EQ(got.pairs[i].timestamp_ns, 1'000'000'000 + static_cast<int64_t>(i) * 20'000'000);  // recorded
+  }
+  const RigStatus s = rig.status();
+  EXPECT_EQ(s.sync.unpaired_left + s.sync.unpaired_right, 0u);
+  EXPECT_EQ(s.cameras[0].counters.delivered, 5u);
+  EXPECT_EQ(s.cameras[0].state, DriverState::Finished);
+}
+
+TEST(Replay, LoopContinuesIdsAndTimestamps) {
+  test::TempDir tmp;
+  RigOptions o;
+  o.replay.path = make_capture(tmp, 3);
+  o.replay.pace = ReplayPace::AsFastAsPossible;
+  o.replay.loop = true;
+  o.replay.max_captures = 7;
+  Rig rig(o);
+  Collected got;
+  rig.start(got.sink());
+  ASSERT_TRUE(got.wait_for(7));
+  rig.stop();
+  ASSERT_EQ(got.pairs.size(), 7u);
+  for (size_t i = 1; i < 7; ++i) {
+    EXPECT_GT(got.pairs[i].left.frame_id, got.pairs[i - 1].left.frame_id);
+    EXPECT_GT(got.pairs[i].timestamp_ns, got.pairs[i - 1].timestamp_ns);
+    EXPECT_EQ(got.pairs[i].left.image.at<uint8_t>(0, 0), i % 3);
+  }
+}
+
+TEST(Replay, RealTimeFollowsRecordedTimestamps) {
+  test::TempDir tmp;
+  RigOptions o;
+  o.replay.path = make_capture(tmp, 6);  // 20 ms apart: 100 ms from first to last
+  o.replay.pace = ReplayPace::RealTime;
+  Rig rig(o);
+  Collected got;
+  const auto t0 = std::chrono::steady_clock::now();
+  rig.start(got.sink());
+  ASSERT_TRUE(got.wait_for(6));
+  const auto elapsed = std::chrono::steady_clock::now() - t0;
+  rig.stop();
+  EXPECT_GE(elapsed, std::chrono::milliseconds(95));
+  const double span_ms = static_cast<double>(got.pairs.back().host_arrival_ns - got.pairs.front().host_arrival_ns) / 1e6;
+  EXPECT_NEAR(span_ms, 100.0, 40.0);
+}
+
+TEST(Replay, CorruptImageSkipsThatCaptureAndGoesOn) {
+  test::TempDir tmp;
+  const fs::path cap = make_capture(tmp, 4);
+  std::ofstream(cap / "left" / "000002.png", std::ios::trunc) << "not a png";
+  RigOptions o;
+  o.replay.path = cap;
+  o.replay.pace = ReplayPace::AsFastAsPossible;
+  Rig rig(o);
+  Collected got;
+  rig.start(got.sink());
+  ASSERT_TRUE(got.wait_for(3));
+  for (int i = 0; i < 100 && !rig.finished(); ++i) std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  rig.stop();
+  ASSERT_EQ(got.pairs.size(), 3u);
+  EXPECT_EQ(got.pairs[2].left.image.at<uint8_t>(0, 0), 3);
+  const RigStatus s = rig.status();
+  EXPECT_EQ(s.cameras[0].counters.failures, 1u);
+  EXPECT_EQ(s.sync.unpaired_right, 1u);  // its partner, dropped and counted
+}
+
+TEST(Replay, StopIsPromptInRealTime) {
+  test::TempDir tmp;
+  RigOptions o;
+  o.replay.path = make_capture(tmp, 1);  // one pair: the period option applies
+  o.replay.loop = true;
+  o.replay.period_ns = 10'000'000'000;
+  Rig rig(o);
+  Collected got;
+  rig.start(got.sink());
+  std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  const auto t0 = std::chrono::steady_clock::now();
+  rig.stop();
+  EXPECT_LT(std::chrono::steady_clock::now() - t0, std::chrono::milliseconds(500));
+}
+
+}  // namespace
+}  // namespace stipple::drivers

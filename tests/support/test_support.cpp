@@ -1,0 +1,134 @@
+#include "tests/support/test_support.hpp"
+
+#include <fcntl.h>
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cmath>
+#include <cstdlib>
+#include <fstream>
+#include <random>
+#include <sstream>
+#include <stdexcept>
+#include <thread>
+
+namespace stipple::test {
+namespace fs = std::filesystem;
+
+fs::path data_dir() { return STIPPLE_TEST_DATA_DIR; }
+fs::path middlebury_dir(const std::string& scene) { return data_dir() / "middlebury" / scene; }
+fs::path bundled_capture() { return data_dir() / "captures" / "adirondack"; }
+
+std::vector<std::string> middlebury_scenes() {
+  std::vector<std::string> out;
+  for (const auto& e : fs::directory_iterator(data_dir() / "middlebury"))
+    if (e.is_directory()) out.push_back(e.path().filename().string());
+  std::sort(out.begin(), out.end());
+  return out;
+}
+
+cv::Mat read_pfm(const fs::path& file) {
+  std::ifstream in(file, std::ios::binary);
+  if (!in) throw std::runtime_error("cannot open " + file.string());
+  std::string magic;
+  int w = 0, h = 0;
+  double scale = 0;
+  in >> magic >> w >> h >> scale;
+  in.get();  // the single whitespace after the header
+  if (magic != "Pf") throw std::runtime_error(file.string() + ": only grayscale PFM supported");
+  cv::Mat m(h, w, CV_32FC1);
+  for (int row = h - 1; row >= 0; --row) in.read(reinterpret_cast<char*>(m.ptr<float>(row)), 4 * w);
+  if (!in) throw std::runtime_error(file.string() + ": truncated");
+  if (scale > 0) throw std::runtime_error(file.string() + ": big-endian PFM not supported");
+  return m;
+}
+
+TempDir::TempDir() {
+  std::random_device rd;
+  path_ = fs::temp_directory_path() / ("stipple-test-" + std::to_string(::getpid()) + "-" + std::to_string(rd()));
+  fs::create_directories(path_);
+}
+TempDir::~TempDir() {
+  std::error_code ec;
+  fs::remove_all(path_, ec);
+}
+
+void write_text(const fs::path& file, const std::string& text) {
+  std::ofstream out(file, std::ios::binary);
+  out << text;
+}
+std::string read_text(const fs::path& file) {
+  std::ifstream in(file, std::ios::binary);
+  std::ostringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+Process::Process(const std::string& program, const std::vector<std::string>& args, const fs::path& log_dir,
+                 const std::vector<std::string>& env) {
+  static int counter = 0;
+  const std::string stem = fs::path(program).filename().string() + "-" + std::to_string(counter++);
+  out_ = log_dir / (stem + ".out");
+  err_ = log_dir / (stem + ".err");
+  pid_ = ::fork();
+  if (pid_ < 0) throw std::runtime_error("fork failed");
+  if (pid_ == 0) {
+    const int o = ::open(out_.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+    const int e = ::open(err_.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+    ::dup2(o, 1);
+    ::dup2(e, 2);
+    sigset_t none;
+    sigemptyset(&none);
+    sigprocmask(SIG_SETMASK, &none, nullptr);
+    for (const auto& kv : env) ::putenv(const_cast<char*>(kv.c_str()));
+    std::vector<char*> argv;
+    argv.push_back(const_cast<char*>(program.c_str()));
+    for (const auto& a : args) argv.push_back(const_cast<char*>(a.c_str()));
+    argv.push_back(nullptr);
+    ::execvp(program.c_str(), argv.data());
+    ::_exit(127);
+  }
+}
+
+Process::~Process() {
+  if (!reaped_ && pid_ > 0) {
+    ::kill(pid_, SIGKILL);
+    ::waitpid(pid_, &status_, 0);
+  }
+}
+
+void Process::signal(int sig) const { ::kill(pid_, sig); }
+
+bool Process::running() {
+  if (reaped_) return false;
+  const pid_t r = ::waitpid(pid_, &status_, WNOHANG);
+  if (r == pid_) reaped_ = true;
+  return !reaped_;
+}
+
+int Process::wait(std::chrono::milliseconds timeout) {
+  const auto end = std::chrono::steady_clock::now() + timeout;
+  while (running()) {
+    if (std::chrono::steady_clock::now() > end) return -1;
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  if (WIFEXITED(status_)) return WEXITSTATUS(status_);
+  if (WIFSIGNALED(status_)) return 128 + WTERMSIG(status_);
+  return -1;
+}
+
+std::string Process::out() const { return read_text(out_); }
+std::string Process::err() const { return read_text(err_); }
+
+int run(const std::string& program, const std::vector<std::string>& args, std::string* out, std::string* err,
+        std::chrono::milliseconds timeout) {
+  TempDir logs;
+  Process p(program, args, logs.path());
+  const int code = p.wait(timeout);
+  if (out) *out = p.out();
+  if (err) *err = p.err();
+  return code;
+}
+
+}  // namespace stipple::test

@@ -1,0 +1,67 @@
+#pragma once
+// Test helpers: data locations, Middlebury ground truth, temporary directories,
+// child processes.
+#include <sys/types.h>
+
+#include <chrono>
+#include <filesystem>
+#include <string>
+#include <vector>
+#include <opencv2/core/mat.hpp>
+
+namespace stipple::test {
+
+std::filesystem::path data_dir();  // tests/data
+std::filesystem::path middlebury_dir(const std::string& scene);
+std::vector<std::string> middlebury_scenes();  // every scene under tests/data/middlebury
+std::filesystem::path bundled_capture();       // tests/data/captures/adirondack
+
+// PFM (Middlebury ground truth): CV_32FC1, top row first; inf stays inf.
+cv::Mat read_pfm(const std::filesystem::path& file);
+
+// A fresh directory, removed with the object.
+class TempDir {
+ public:
+  TempDir();
+  ~TempDir();
+  TempDir(const TempDir&) = delete;
+  TempDir& operator=(const TempDir&) = delete;
+  const std::filesystem::path& path() const { return path_; }
+  std::filesystem::path operator/(const std::string& name) const { return path_ / name; }
+
+ private:
+  std::filesystem::path path_;
+};
+
+void write_text(const std::filesystem::path& file, const std::string& text);
+std::string read_text(const std::filesystem::path& file);
+
+// A child process with stdout and stderr sent to files.
+class Process {
+ public:
+  Process(const std::string& program, const std::vector<std::string>& args, const std::filesystem::path& log_dir,
+          const std::vector<std::string>& env = {});
+  ~Process();  // SIGKILL if still running
+  Process(const Process&) = delete;
+  Process& operator=(const Process&) = delete;
+
+  pid_t pid() const { return pid_; }
+  void signal(int sig) const;
+  // Exit code (128 + signal if killed), or -1 on timeout.
+  int wait(std::chrono::milliseconds timeout);
+  bool running();
+  std::string out() const;
+  std::string err() const;
+
+ private:
+  pid_t pid_ = -1;
+  int status_ = -1;
+  bool reaped_ = false;
+  std::filesystem::path out_, err_;
+};
+
+// Runs to completion; returns the exit code, fills out/err.
+int run(const std::string& program, const std::vector<std::string>& args, std::string* out = nullptr,
+        std::string* err = nullptr, std::chrono::milliseconds timeout = std::chrono::seconds(120));
+
+}  // namespace stipple::test

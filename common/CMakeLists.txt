@@ -7,7 +7,7 @@ target_include_directories(stipple_types INTERFACE ${STIPPLE_ROOT})
 target_link_libraries(stipple_types INTERFACE opencv_core)
 target_compile_features(stipple_types INTERFACE cxx_std_20)
 
-add_library(stipple_common STATIC json/json_reader.cpp log/logging.cpp)
+add_library(stipple_common STATIC json/json_reader.cpp log/logging.cpp log/memory.cpp)
 add_library(stipple::common ALIAS stipple_common)
 target_link_libraries(stipple_common PUBLIC stipple::types nlohmann_json::nlohmann_json spdlog::spdlog)
 stipple_set_warnings(stipple_common)

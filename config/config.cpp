@@ -56,12 +56,34 @@ void read_match(ObjectReader r, pipeline::MatchOptions& o) {
   r.finish();
 }
 
+void read_geometry(ObjectReader r, pipeline::PipelineOptions& o) {
+  o.graph.cut_disparity = r.optional_in<double>("cut_disparity", o.graph.cut_disparity, 0.0, 1000.0);
+  o.normals.window = r.optional_in<int>("normals_window", o.normals.window, 1, 50);
+  o.normals.smooth = r.optional<bool>("smooth", o.normals.smooth);
+  r.finish();
+}
+
+void read_classify(ObjectReader r, pipeline::PipelineOptions& o) {
+  o.classification = r.optional<bool>("enabled", o.classification);
+  o.classify.window = r.optional_in<int>("window", o.classify.window, 1, 50);
+  o.classify.threshold = r.optional_in<double>("threshold", o.classify.threshold, 0.0, 2.0);
+  o.classify.spur_length = r.optional_in<int>("spur_length", o.classify.spur_length, 0, 1000);
+  o.classify.corner_search = r.optional_in<int>("corner_search", o.classify.corner_search, 0, 100);
+  r.finish();
+}
+
 void read_sampler(ObjectReader r, pipeline::SamplerOptions& o) {
-  const std::string mode = r.optional_choice("mode", std::string(pipeline::to_string(o.mode)), {"naive2d"});
+  const std::string mode =
+      r.optional_choice("mode", std::string(pipeline::to_string(o.mode)), {"fast", "paper", "naive2d"});
   o.mode = *pipeline::sampler_mode_from_string(mode);
   o.budget = r.optional_in<uint64_t>("budget", o.budget, 1, 10'000'000);
   o.seed = r.optional<uint64_t>("seed", o.seed);
   o.uniform = r.optional<bool>("uniform", o.uniform);
+  o.progressive = r.optional<bool>("progressive", o.progressive);
+  o.level = r.optional_in<int>("level", o.level, 0, 16);
+  o.radius.spatial_resolution = r.optional_in<double>("spatial_resolution_m", o.radius.spatial_resolution, 0.0, 1.0);
+  o.radius.c_sharp = r.optional_in<double>("c_sharp", o.radius.c_sharp, -1000.0, 0.0);
+  o.radius.c_smooth = r.optional_in<double>("c_smooth", o.radius.c_smooth, -1000.0, 0.0);
   r.finish();
 }
 
@@ -71,6 +93,67 @@ void read_publish(ObjectReader r, PublishOptions& o) {
     r.fail("endpoint", "must be tcp://HOST:PORT, ipc://PATH or inproc://NAME, got \"" + o.endpoint + "\"");
   o.send_hwm = r.optional_in<int>("send_hwm", o.send_hwm, 1, 100000);
   o.linger_ms = r.optional_in<int>("linger_ms", o.linger_ms, 0, 60000);
+  r.finish();
+}
+
+// cameras.left / cameras.right of driver "aravis".
+void read_aravis_camera(ObjectReader r, drivers::AravisCameraOptions& o) {
+  o.id = r.optional<std::string>("id", "");
+  o.serial = r.optional<std::string>("serial", "");
+  if (o.id.empty() == o.serial.empty())
+    r.fail("", "give exactly one of \"id\" (Aravis device id or IP address) and \"serial\"");
+  o.pixel_format = r.optional_choice("pixel_format", o.pixel_format, drivers::aravis_pixel_formats());
+  if (r.has("exposure_us")) o.exposure_us = r.required_in<double>("exposure_us", 1.0, 1e8);
+  if (r.has("gain_db")) o.gain_db = r.required_in<double>("gain_db", -100.0, 100.0);
+  if (r.has("roi")) {
+    const nlohmann::json v = r.required<nlohmann::json>("roi");
+    const auto bad = [&] {
+      r.fail("roi", "must be [x, y, width, height] in px, width and height > 0, got " + v.dump());
+    };
+    if (!v.is_array() || v.size() != 4) bad();
+    int roi[4];
+    for (int i = 0; i < 4; ++i) {
+      if (!v[i].is_number_integer() || v[i].get<int64_t>() < 0 || v[i].get<int64_t>() > 1'000'000) bad();
+      roi[i] = v[i].get<int>();
+    }
+    if (roi[2] == 0 || roi[3] == 0) bad();
+    o.roi = drivers::AravisRoi{roi[0], roi[1], roi[2], roi[3]};
+  }
+  o.buffers = r.optional_in<int>("buffers", o.buffers, 1, 256);
+  r.finish();
+}
+
+void read_aravis(ObjectReader r, drivers::AravisRigOptions& o) {
+  using drivers::AravisAcquisition;
+  const std::string acq =
+      r.optional_choice("acquisition", "software_trigger", {"free_running", "software_trigger", "hardware_trigger"});
+  o.acquisition = acq == "free_running"       ? AravisAcquisition::FreeRunning
+                  : acq == "hardware_trigger" ? AravisAcquisition::HardwareTrigger
+                                              : AravisAcquisition::SoftwareTrigger;
+  o.trigger_source = r.optional<std::string>("trigger_source", o.trigger_source);
+  if (o.trigger_source.empty()) r.fail("trigger_source", "must name the camera's TriggerSource (Line1...)");
+  o.frame_rate = r.optional_in<double>("frame_rate", o.frame_rate, 0.01, 1000.0);
+  o.packet_size = r.optional_in<int>("packet_size", o.packet_size, 0, 65535);
+  if (o.packet_size != 0 && o.packet_size < 576)
+    r.fail("packet_size", "must be 0 (negotiate) or in [576, 65535], got " + std::to_string(o.packet_size));
+  o.packet_delay_ns = r.optional_in<int64_t>("packet_delay_ns", o.packet_delay_ns, 0, 1'000'000'000);
+  o.packet_socket = r.optional<bool>("packet_socket", o.packet_socket);
+  o.socket_buffer_bytes = r.optional_in<int>("socket_buffer_bytes", o.socket_buffer_bytes, 0, 1 << 30);
+  o.packet_resend = r.optional<bool>("packet_resend", o.packet_resend);
+  o.packet_timeout_ms = r.optional_in<int>("packet_timeout_ms", o.packet_timeout_ms, 1, 10'000);
+  o.frame_retention_ms = r.optional_in<int>("frame_retention_ms", o.frame_retention_ms, 1, 60'000);
+  const std::string ts = r.optional_choice("timestamps", "host", {"host", "camera", "ptp"});
+  o.timestamps = ts == "camera" ? drivers::AravisTimestamps::Camera
+                 : ts == "ptp"  ? drivers::AravisTimestamps::Ptp
+                                : drivers::AravisTimestamps::Host;
+  o.stall_timeout_ms = r.optional_in<int>("stall_timeout_ms", o.stall_timeout_ms, 100, 600'000);
+  const double period_ms = 1000.0 / o.frame_rate;
+  if (o.stall_timeout_ms < 2 * period_ms)
+    r.fail("stall_timeout_ms", "must be at least two frame periods (" + std::to_string(2 * period_ms) +
+                                   " ms at frame_rate " + std::to_string(o.frame_rate) + " Hz), got " +
+                                   std::to_string(o.stall_timeout_ms));
+  o.reconnect_initial_ms = r.optional_in<int>("reconnect_initial_ms", o.reconnect_initial_ms, 1, 60'000);
+  o.reconnect_max_ms = r.optional_in<int>("reconnect_max_ms", o.reconnect_max_ms, o.reconnect_initial_ms, 600'000);
   r.finish();
 }
 
@@ -89,9 +172,26 @@ Config parse_config(std::string_view text, const std::string& source, const fs::
     if (!r.has("replay")) r.fail("replay", "missing: driver \"replay\" needs {\"path\": ...}");
     read_replay(r.object("replay"), c.rig_options.replay, base_dir);
   }
+  if (c.rig_options.driver == "aravis") {
+    if (!r.has("cameras")) r.fail("cameras", "missing: driver \"aravis\" needs {\"left\": {...}, \"right\": {...}}");
+    ObjectReader cams = r.object("cameras");
+    for (int i = 0; i < 2; ++i) {
+      const char* side = i == 0 ? "left" : "right";
+      if (!cams.has(side)) cams.fail(side, "missing: give the camera's \"id\" or \"serial\"");
+      read_aravis_camera(cams.object(side), c.rig_options.aravis.cameras[static_cast<size_t>(i)]);
+    }
+    cams.finish();
+    if (r.has("aravis")) read_aravis(r.object("aravis"), c.rig_options.aravis);
+    if (!r.has("calibration")) r.fail("calibration", "missing: driver \"aravis\" needs the rig's calibration file");
+  } else {
+    for (const char* key : {"cameras", "aravis"})
+      if (r.has(key)) r.fail(key, "only valid with \"driver\": \"aravis\"");
+  }
   if (r.has("calibration")) c.rig_options.calibration = resolve(base_dir, r.required<std::string>("calibration"));
   if (r.has("sync")) c.rig_options.sync = read_sync(r.object("sync"));
   if (r.has("match")) read_match(r.object("match"), c.pipeline.match);
+  if (r.has("geometry")) read_geometry(r.object("geometry"), c.pipeline);
+  if (r.has("classify")) read_classify(r.object("classify"), c.pipeline);
   if (r.has("sampler")) read_sampler(r.object("sampler"), c.pipeline.sampler);
   if (r.has("publish")) read_publish(r.object("publish"), c.publish);
   if (r.has("log")) {

@@ -6,6 +6,7 @@
 #include <iostream>
 
 #include "common/log/logging.hpp"
+#include "common/log/memory.hpp"
 #include "common/types/error.hpp"
 #include "common/version.hpp"
 #include "config/config.hpp"
@@ -14,6 +15,7 @@
 #include "pipeline/sampler.hpp"
 
 int main(int argc, char** argv) {
+  stipple::keep_freed_memory();
   using namespace stipple;
   CLI::App app{
       "stippled: turns a calibrated stereo rig into a stream of budgeted blue-noise sample clouds,\n"
@@ -27,7 +29,8 @@ int main(int argc, char** argv) {
   cfg->excludes(rep);
   app.add_option("-n,--budget", budget, "samples per capture, N (overrides the config)");
   app.add_option("--publish", publish, "ZeroMQ bind endpoint, e.g. tcp://127.0.0.1:5556 or ipc:///run/stipple/samples");
-  app.add_option("--mode", mode, "sampler mode (overrides the config)")->check(CLI::IsMember({"naive2d"}));
+  app.add_option("--mode", mode, "sampler mode (overrides the config)")
+      ->check(CLI::IsMember({"fast", "paper", "naive2d"}));
   app.add_option("--seed", seed, "sampler seed (overrides the config)");
   app.add_flag("--loop", loop, "replay: start again after the last pair");
   app.add_option("--pace", pace, "replay: real_time (recorded time stamps) or fast (as fast as possible)")

@@ -3,11 +3,21 @@
 add_library(stipple_drivers STATIC
   calibration.cpp
   capture.cpp
+  ground_truth.cpp
+  pfm.cpp
   rig_sync.cpp
   rig.cpp
   replay/replay_driver.cpp)
 add_library(stipple::drivers ALIAS stipple_drivers)
 target_link_libraries(stipple_drivers
-  PUBLIC stipple::types
+  PUBLIC stipple::types nlohmann_json::nlohmann_json  # ground_truth.hpp holds a nlohmann::json
   PRIVATE stipple::common opencv_core opencv_imgproc opencv_imgcodecs opencv_calib3d spdlog::spdlog Threads::Threads)
 stipple_set_warnings(stipple_drivers)
+
+# The Aravis driver (GigE Vision / USB3 Vision), only where Aravis was found. Its
+# header (options) is always there; STIPPLE_HAVE_ARAVIS says the driver is built.
+if(STIPPLE_WITH_ARAVIS_FOUND)
+  target_sources(stipple_drivers PRIVATE aravis/aravis_driver.cpp aravis/aravis_frames.cpp)
+  target_compile_definitions(stipple_drivers PUBLIC STIPPLE_HAVE_ARAVIS)
+  target_link_libraries(stipple_drivers PRIVATE PkgConfig::STIPPLE_WITH_ARAVIS_PC)
+endif()

@@ -163,6 +163,28 @@ cv::Mat read_capture_image(const fs::path& file, cv::Size expected) {
   return img;
 }
 
+FramePair read_pair(const Capture& cap, size_t index) {
+  if (index >= cap.manifest.pairs.size())
+    throw InputError(cap.dir.string(),
+                     "has " + std::to_string(cap.manifest.pairs.size()) + " pairs, no pair " + std::to_string(index));
+  const CapturePair& p = cap.manifest.pairs[index];
+  FramePair pair;
+  pair.capture_id = p.capture_id;
+  for (const Side side : {Side::Left, Side::Right}) {
+    const CaptureFrame& cf = side == Side::Left ? p.left : p.right;
+    Frame& f = side == Side::Left ? pair.left : pair.right;
+    f.image = read_capture_image(cap.image_path(cf.image), cap.calibration.image_size);
+    f.bit_depth = cap.manifest.cameras[static_cast<int>(side)].bit_depth;
+    f.frame_id = cf.frame_id;
+    f.timestamp_ns = cf.timestamp_ns;
+    f.clock = cap.manifest.clock;
+    f.side = side;
+  }
+  pair.timestamp_ns = p.left.timestamp_ns;
+  pair.clock = cap.manifest.clock;
+  return pair;
+}
+
 Capture open_capture(const fs::path& dir) {
   Capture c;
   c.dir = dir;

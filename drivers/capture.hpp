@@ -71,6 +71,10 @@ Capture open_capture(const std::filesystem::path& dir);
 // if it cannot be decoded or its size differs from `expected`.
 cv::Mat read_capture_image(const std::filesystem::path& file, cv::Size expected);
 
+// Reads pair `index` of a capture (both images, ids, time stamps, bit depths) as the
+// replay driver delivers it. Throws InputError naming the file.
+FramePair read_pair(const Capture& capture, size_t index);
+
 // Writes a capture so that a crash at any moment leaves a valid capture of every
 // complete pair: images are written under temporary names and renamed, then the
 // manifest is rewritten to a temporary file, flushed and renamed over the old one.

@@ -8,7 +8,11 @@
 namespace stipple::drivers {
 
 std::vector<std::string> rig_driver_names() {
+#ifdef STIPPLE_HAVE_ARAVIS
+  return {"replay", "aravis"};
+#else
   return {"replay"};
+#endif
 }
 
 Rig::Rig(const RigOptions& options) {
@@ -28,6 +32,16 @@ Rig::Rig(const RigOptions& options) {
       const auto& p = capture_->manifest.pairs.front();
       sync_options_.right_id_offset = static_cast<int64_t>(p.right.frame_id) - static_cast<int64_t>(p.left.frame_id);
     }
+#ifdef STIPPLE_HAVE_ARAVIS
+  } else if (options.driver == "aravis") {
+    // Live cameras: the calibration is the rig's, and fixes the image size.
+    if (options.calibration.empty())
+      throw InputError("calibration", "required for driver \"aravis\" (the rig's calibration file)");
+    calibration_ = load_calibration(options.calibration);
+    name_ = "aravis";
+    cameras_ = make_aravis_cameras(options.aravis, calibration_.image_size);
+    sync_options_ = default_aravis_sync(options.aravis);
+#endif
   } else {
     std::string names;
     for (const auto& n : rig_driver_names()) names += (names.empty() ? "" : ", ") + n;

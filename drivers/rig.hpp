@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "common/types/calibration.hpp"
+#include "drivers/aravis/aravis_driver.hpp"
 #include "drivers/camera_driver.hpp"
 #include "drivers/capture.hpp"
 #include "drivers/replay/replay_driver.hpp"
@@ -18,6 +19,7 @@ namespace stipple::drivers {
 struct RigOptions {
   std::string driver = "replay";      // one of rig_driver_names()
   ReplayOptions replay;               // driver "replay"
+  AravisRigOptions aravis;            // driver "aravis" (built with STIPPLE_HAVE_ARAVIS)
   std::optional<SyncOptions> sync;    // default: the driver's (replay: frame ids as recorded)
   std::filesystem::path calibration;  // live rigs: the calibration file; replay: optional override
 };

@@ -4,7 +4,16 @@ add_library(stipple_pipeline STATIC
   rectify.cpp
   match.cpp
   triangulate.cpp
+  poi_graph.cpp
+  normals.cpp
+  classify.cpp
+  thinning.cpp
+  radius.cpp
   naive2d.cpp
+  paper_sampler.cpp
+  sampling_graph.cpp
+  fast_sampler.cpp
+  analysis.cpp
   sampler.cpp
   pipeline.cpp
   runner.cpp)

@@ -38,10 +38,23 @@ Surface Pipeline::surface(const FramePair& pair, StageTimes* times) const {
   timer.lap("rectify");
   MatchResult m = poi_mask(rect.left, rect.right, options_.match, num_disp_);
   timer.lap("match");
-  Triangulation t = triangulate(m.disparity, m.poi, calibration_.Q);
+  // Cuts come from the matched disparity; normals and smoothing respect them.
+  s.graph = PoiGraph(m.poi, m.disparity, options_.graph);
+  Normals nrm = estimate_normals(m.disparity, s.graph, calibration_.Q, options_.normals);
+  timer.lap("normals");
+  Triangulation t = triangulate(nrm.disparity, m.poi, calibration_.Q);
+  s.graph.measure(t.points);
   timer.lap("triangulate");
+  if (options_.classification) {
+    Classification c = classify_pixels(nrm.normals, s.graph, options_.classify);
+    s.classes = c.classes;
+    s.eigen = c.eigen;
+    s.high_curvature = c.high_curvature;
+    timer.lap("classify");
+  }
   s.left = rect.left;
-  s.disparity = m.disparity;
+  s.disparity = nrm.disparity;
+  s.normals = nrm.normals;
   s.poi = t.poi;
   s.points = t.points;
   s.focal_px = calibration_.focal_px();

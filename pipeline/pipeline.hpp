@@ -1,5 +1,6 @@
 #pragma once
-// The pipeline of one capture: rectify -> match (POI) -> triangulate -> sample.
+// The pipeline of one capture: rectify -> match (POI) -> normals (and smoothed
+// disparity) -> triangulate -> classify -> sample.
 // Pure with respect to its inputs: a Pipeline holds only precomputed, read-only state
 // (rectification maps) and may be used from several threads at once.
 #include <map>
@@ -9,7 +10,10 @@
 #include "common/types/frame.hpp"
 #include "common/types/sample_cloud.hpp"
 #include "pipeline/cancel.hpp"
+#include "pipeline/classify.hpp"
 #include "pipeline/match.hpp"
+#include "pipeline/normals.hpp"
+#include "pipeline/poi_graph.hpp"
 #include "pipeline/rectify.hpp"
 #include "pipeline/sampler.hpp"
 #include "pipeline/surface.hpp"
@@ -18,6 +22,10 @@ namespace stipple::pipeline {
 
 struct PipelineOptions {
   MatchOptions match;
+  PoiGraphOptions graph;
+  NormalsOptions normals;
+  ClassifyOptions classify;
+  bool classification = true;  // false: every pixel smooth (no normals tensor, no skeleton)
   SamplerOptions sampler;
 };
 
@@ -27,7 +35,7 @@ class Pipeline {
  public:
   Pipeline(const StereoCalibration& calibration, const PipelineOptions& options);
 
-  // Stages 1-3 (and later normals and classification): the per-pixel surface.
+  // Every stage before sampling: the per-pixel surface.
   Surface surface(const FramePair& pair, StageTimes* times = nullptr) const;
   // Stage 4 on a surface, seeded for capture `capture_id`.
   SampleCloud sample(const Surface& surface, uint64_t capture_id, const SamplerOptions& sampler,

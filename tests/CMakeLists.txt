@@ -28,13 +28,16 @@ stipple_test(common_test
 stipple_test(config_test SOURCES config/config_test.cpp LIBS stipple::config LABELS unit)
 stipple_test(drivers_test
   SOURCES drivers/calibration_test.cpp drivers/capture_test.cpp drivers/rig_sync_test.cpp drivers/replay_test.cpp
+          drivers/pfm_test.cpp drivers/ground_truth_test.cpp
   LIBS stipple::drivers opencv_calib3d opencv_imgcodecs
   LABELS unit)
 stipple_test(pipeline_test
-  SOURCES pipeline/match_triangulate_test.cpp pipeline/naive2d_test.cpp
-  LIBS stipple::pipeline opencv_imgproc
+  SOURCES pipeline/match_triangulate_test.cpp pipeline/naive2d_test.cpp pipeline/geodesic_test.cpp pipeline/normals_classify_test.cpp pipeline/paper_sampler_test.cpp pipeline/fast_sampler_test.cpp pipeline/thinning_test.cpp
+    pipeline/synth_features_test.cpp
+  LIBS stipple::pipeline stipple::cli opencv_imgproc opencv_ximgproc nlohmann_json::nlohmann_json
   LABELS unit)
-stipple_test(tools_test SOURCES tools/ply_test.cpp tools/cli_test.cpp LIBS stipple::cli nlohmann_json::nlohmann_json LABELS unit)
+stipple_test(tools_test SOURCES tools/ply_test.cpp tools/cli_test.cpp tools/synth_test.cpp
+  LIBS stipple::cli nlohmann_json::nlohmann_json opencv_calib3d opencv_imgcodecs LABELS unit)
 add_dependencies(tools_test stipple stippled)
 stipple_test(integration_test
   SOURCES integration/daemon_replay_test.cpp
@@ -44,3 +47,29 @@ add_dependencies(integration_test stipple stippled)
 
 add_test(NAME include_rules COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/include_rules.py ${STIPPLE_ROOT})
 set_tests_properties(include_rules PROPERTIES LABELS repo)
+
+# The Aravis driver over real GVCP/GVSP on loopback, against GigE Vision simulators
+# (support/fake_gv_camera). They all use UDP port 3956 on 127.0.0.1/127.0.0.2, so
+# they never run in parallel with each other (RESOURCE_LOCK).
+if(STIPPLE_WITH_ARAVIS_FOUND)
+  add_executable(fake_gv_camera support/fake_gv_camera.cpp)
+  target_link_libraries(fake_gv_camera PRIVATE PkgConfig::STIPPLE_WITH_ARAVIS_PC opencv_core opencv_imgcodecs)
+  stipple_set_warnings(fake_gv_camera)
+
+  add_executable(aravis_test drivers/aravis_test.cpp integration/daemon_aravis_test.cpp)
+  target_link_libraries(aravis_test PRIVATE stipple_test_support stipple::drivers stipple::wire cppzmq opencv_imgproc
+    opencv_imgcodecs GTest::gtest_main)
+  target_compile_definitions(aravis_test PRIVATE STIPPLE_FAKE_GV_CAMERA="$<TARGET_FILE:fake_gv_camera>")
+  stipple_set_warnings(aravis_test)
+  add_dependencies(aravis_test fake_gv_camera stipple stippled)
+  gtest_discover_tests(aravis_test DISCOVERY_TIMEOUT 60
+    PROPERTIES LABELS aravis RESOURCE_LOCK aravis_gvcp_port TIMEOUT 60)
+endif()
+
+if(STIPPLE_BUILD_BENCH)
+  # Microbenchmarks (not run by ctest): speed is measured, never asserted.
+  add_executable(pipeline_bench bench/pipeline_bench.cpp)
+  target_link_libraries(pipeline_bench PRIVATE stipple_test_support stipple::cli stipple::pipeline stipple::common
+    benchmark::benchmark)
+  stipple_set_warnings(pipeline_bench)
+endif()

@@ -7,5 +7,11 @@ namespace stipple::tools {
 
 void add_sub_command(CLI::App& app, int& exit_code);     // stipple sub
 void add_sample_command(CLI::App& app, int& exit_code);  // stipple sample
+void add_synth_command(CLI::App& app, int& exit_code);   // stipple synth
+
+// stipple cameras
+void add_cameras_command(CLI::App& app, int& exit_code);
+void add_analyze_command(CLI::App& app, int& exit_code);  // stipple analyze
+void add_bench_command(CLI::App& app, int& exit_code);    // stipple bench
 
 }  // namespace stipple::tools

@@ -3,11 +3,13 @@
 #include <iostream>
 
 #include "common/log/logging.hpp"
+#include "common/log/memory.hpp"
 #include "common/types/error.hpp"
 #include "common/version.hpp"
 #include "tools/commands.hpp"
 
 int main(int argc, char** argv) {
+  stipple::keep_freed_memory();
   CLI::App app{"stipple: tools around stippled — subscribe, sample a capture once, and more."};
   app.set_version_flag("--version", std::string("stipple ") + STIPPLE_VERSION);
   app.require_subcommand(1);
@@ -16,6 +18,10 @@ int main(int argc, char** argv) {
   int exit_code = 0;
   stipple::tools::add_sub_command(app, exit_code);
   stipple::tools::add_sample_command(app, exit_code);
+  stipple::tools::add_synth_command(app, exit_code);
+  stipple::tools::add_cameras_command(app, exit_code);
+  stipple::tools::add_analyze_command(app, exit_code);
+  stipple::tools::add_bench_command(app, exit_code);
   app.parse_complete_callback([&] { stipple::setup_logging(log_level, "stipple"); });
   try {
     app.parse(argc, argv);

@@ -54,7 +54,9 @@ TEST(JsonReader, OptionalKeysCountAsSeen) {
 TEST(JsonReader, ChoicesListTheAlternatives) {
   const auto doc = parse(R"({"mode": "fastest"})", "x.json");
   ObjectReader r(doc, "x.json");
-  EXPECT_EQ(error_of([&] { r.optional_choice("mode", "a", {"a", "b"}); }),
+  EXPECT_EQ(error_of([&] {
+              r.optional_choice("mode", "a", {"a", "b"});
+            }),
             "x.json: /mode: must be one of a, b, got \"fastest\"");
 }
 

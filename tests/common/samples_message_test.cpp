@@ -65,16 +65,16 @@ TEST(SamplesMessage, PayloadBytesAreThePackedLittleEndianRecord) {
     return s;
   }();
   EXPECT_EQ(hex,
-            "0000803f"    // x = 1.0
-            "000000c0"    // y = -2.0
-            "0000003f"    // z = 0.5
-            "00000000"    // nx = 0
-            "00000000"    // ny = 0
-            "000080bf"    // nz = -1
-            "0000803e"    // radius = 0.25
-            "00004040"    // u = 3
-            "00008040"    // v = 4
-            "01");        // class = 1 (sharp)
+            "0000803f"  // x = 1.0
+            "000000c0"  // y = -2.0
+            "0000003f"  // z = 0.5
+            "00000000"  // nx = 0
+            "00000000"  // ny = 0
+            "000080bf"  // nz = -1
+            "0000803e"  // radius = 0.25
+            "00004040"  // u = 3
+            "00008040"  // v = 4
+            "01");      // class = 1 (sharp)
 }
 
 TEST(SamplesMessage, HeaderIsSelfDescribing) {

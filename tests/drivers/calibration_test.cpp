@@ -38,7 +38,8 @@ TEST(Calibration, MiddleburyErrorsNameTheField) {
   EXPECT_EQ(error_of([] { parse_middlebury_calibration("cam0=[1 0 0; 0 1 0; 0 0 1]\n", "calib.txt"); }),
             "calib.txt: cam1: missing");
   const std::string good =
-      "cam0=[100 0 50; 0 100 40; 0 0 1]\ncam1=[100 0 60; 0 100 40; 0 0 1]\ndoffs=10\nbaseline=100\nwidth=100\nheight=80\n";
+      "cam0=[100 0 50; 0 100 40; 0 0 1]\ncam1=[100 0 60; 0 100 40; 0 0 "
+      "1]\ndoffs=10\nbaseline=100\nwidth=100\nheight=80\n";
   EXPECT_NO_THROW(parse_middlebury_calibration(good, "calib.txt"));
   std::string bad = good;
   bad.replace(bad.find("baseline=100"), 12, "baseline=abc");
@@ -99,7 +100,8 @@ TEST(Calibration, ComputesRectificationWhenAbsent) {
 
 TEST(Calibration, OpenCvErrorsNameTheField) {
   const std::string head = "%YAML:1.0\n---\nimage_width: 640\nimage_height: 480\n";
-  const std::string m3 = "!!opencv-matrix\n   rows: 3\n   cols: 3\n   dt: d\n   data: [800, 0, 320, 0, 800, 240, 0, 0, 1]\n";
+  const std::string m3 =
+      "!!opencv-matrix\n   rows: 3\n   cols: 3\n   dt: d\n   data: [800, 0, 320, 0, 800, 240, 0, 0, 1]\n";
   const std::string d5 = "!!opencv-matrix\n   rows: 1\n   cols: 5\n   dt: d\n   data: [0, 0, 0, 0, 0]\n";
   const std::string eye = "!!opencv-matrix\n   rows: 3\n   cols: 3\n   dt: d\n   data: [1, 0, 0, 0, 1, 0, 0, 0, 1]\n";
   const std::string t = "!!opencv-matrix\n   rows: 3\n   cols: 1\n   dt: d\n   data: [-0.1, 0, 0]\n";
@@ -107,7 +109,8 @@ TEST(Calibration, OpenCvErrorsNameTheField) {
   EXPECT_NO_THROW(parse_opencv_calibration(good, "c.yml"));
   EXPECT_EQ(error_of([&] { parse_opencv_calibration(head + "M1: " + m3, "c.yml"); }), "c.yml: D1: missing");
   const std::string m2x2 = "!!opencv-matrix\n   rows: 2\n   cols: 2\n   dt: d\n   data: [1, 0, 0, 1]\n";
-  EXPECT_EQ(error_of([&] { parse_opencv_calibration(head + "M1: " + m2x2, "c.yml"); }), "c.yml: M1: expected 3x3, got 2x2");
+  EXPECT_EQ(error_of([&] { parse_opencv_calibration(head + "M1: " + m2x2, "c.yml"); }),
+            "c.yml: M1: expected 3x3, got 2x2");
   EXPECT_EQ(error_of([&] { parse_opencv_calibration("%YAML:1.0\n---\nM1: 3\n", "c.yml"); }),
             "c.yml: image_width/image_height: missing (or image_size: [width, height])");
   const std::string t_mm = "!!opencv-matrix\n   rows: 3\n   cols: 1\n   dt: d\n   data: [-120, 0, 0]\n";
@@ -115,7 +118,8 @@ TEST(Calibration, OpenCvErrorsNameTheField) {
   EXPECT_EQ(error_of([&] { parse_opencv_calibration(bad, "c.yml"); }),
             "c.yml: T: baseline 120.000000 m is implausible: T must be in metres");
   EXPECT_EQ(error_of([] { parse_opencv_calibration("garbage: [", "c.yml"); }).rfind("c.yml", 0), 0u);
-  EXPECT_EQ(error_of([] { load_opencv_calibration("/nonexistent.yml"); }), "/nonexistent.yml: cannot open calibration file");
+  EXPECT_EQ(error_of([] { load_opencv_calibration("/nonexistent.yml"); }),
+            "/nonexistent.yml: cannot open calibration file");
 }
 
 TEST(Calibration, WriteThenLoadRoundTrips) {

@@ -75,9 +75,11 @@ TEST(Capture, ManifestErrorsNameThePointer) {
             "m.json: /pairs/0/left/timestamp_ns: expected an integer, got \"x\"");
   EXPECT_EQ(error_of([&] { parse_manifest(with("\"index\": 0", "\"index\": 3"), "m.json"); }),
             "m.json: /pairs/0/index: expected 0 (pairs in order from 0), got 3");
-  EXPECT_EQ(error_of([&] { parse_manifest(with("\"clock\": \"host_monotonic\"", "\"clock\": \"sundial\""), "m.json"); }),
-            "m.json: /clock: must be camera, ptp, host_monotonic or host_realtime");
-  EXPECT_EQ(error_of([&] { parse_manifest(with("\"rig\"", "\"rigg\""), "m.json"); }), "m.json: /rig: missing required field");
+  EXPECT_EQ(
+      error_of([&] { parse_manifest(with("\"clock\": \"host_monotonic\"", "\"clock\": \"sundial\""), "m.json"); }),
+      "m.json: /clock: must be camera, ptp, host_monotonic or host_realtime");
+  EXPECT_EQ(error_of([&] { parse_manifest(with("\"rig\"", "\"rigg\""), "m.json"); }),
+            "m.json: /rig: missing required field");
 }
 
 TEST(Capture, MissingImagesAndSizeMismatchAreRefusedAtOpen) {
@@ -89,9 +91,9 @@ TEST(Capture, MissingImagesAndSizeMismatchAreRefusedAtOpen) {
                 (tmp.path() / "c" / "right" / "000000.png").string() + " does not exist");
   // An image whose size differs from the calibration.
   cv::imwrite((tmp.path() / "c" / "right" / "000000.png").string(), cv::Mat(100, 100, CV_8UC1, cv::Scalar(5)));
-  EXPECT_EQ(error_of([&] { open_capture(tmp.path() / "c"); }),
-            (tmp.path() / "c" / "right" / "000000.png").string() +
-                ": image is 100x100 but the calibration says 718x496");
+  EXPECT_EQ(
+      error_of([&] { open_capture(tmp.path() / "c"); }),
+      (tmp.path() / "c" / "right" / "000000.png").string() + ": image is 100x100 but the calibration says 718x496");
   EXPECT_EQ(error_of([&] { open_capture(tmp.path() / "nothing"); }),
             (tmp.path() / "nothing").string() + ": capture directory does not exist");
 }
@@ -117,10 +119,12 @@ TEST(Capture, WriterLeavesAValidCaptureAfterEveryPair) {
     ASSERT_EQ(c.manifest.pairs.size(), static_cast<size_t>(i + 1));
     EXPECT_EQ(c.manifest.pairs.back().capture_id, p.capture_id);
     EXPECT_EQ(c.manifest.pairs.back().right.frame_id, p.right.frame_id);
-    EXPECT_EQ(read_capture_image(c.image_path(c.manifest.pairs.back().right.image), calib.image_size).at<uint8_t>(0, 0), i + 1);
+    EXPECT_EQ(read_capture_image(c.image_path(c.manifest.pairs.back().right.image), calib.image_size).at<uint8_t>(0, 0),
+              i + 1);
   }
   // Nothing temporary is left behind.
-  for (const auto& e : fs::recursive_directory_iterator(tmp / "cap")) EXPECT_NE(e.path().extension(), ".tmp") << e.path();
+  for (const auto& e : fs::recursive_directory_iterator(tmp / "cap"))
+    EXPECT_NE(e.path().extension(), ".tmp") << e.path();
   EXPECT_EQ(error_of([&] { CaptureWriter again(tmp / "cap", header, calib); }),
             (tmp / "cap").string() + ": output directory exists and is not empty");
 }

@@ -111,7 +111,8 @@ TEST(Replay, RealTimeFollowsRecordedTimestamps) {
   const auto elapsed = std::chrono::steady_clock::now() - t0;
   rig.stop();
   EXPECT_GE(elapsed, std::chrono::milliseconds(95));
-  const double span_ms = static_cast<double>(got.pairs.back().host_arrival_ns - got.pairs.front().host_arrival_ns) / 1e6;
+  const double span_ms =
+      static_cast<double>(got.pairs.back().host_arrival_ns - got.pairs.front().host_arrival_ns) / 1e6;
   EXPECT_NEAR(span_ms, 100.0, 40.0);
 }
 

@@ -17,7 +17,9 @@ Frame frame(Side side, uint64_t truth, uint64_t id, int64_t t_ns) {
   f.image = cv::Mat(1, 1, CV_32SC1, cv::Scalar(static_cast<int>(truth)));
   return f;
 }
-int truth(const Frame& f) { return f.image.at<int>(0, 0); }
+int truth(const Frame& f) {
+  return f.image.at<int>(0, 0);
+}
 
 struct Recorder {
   std::vector<FramePair> pairs;

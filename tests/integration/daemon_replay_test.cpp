@@ -58,12 +58,13 @@ TEST_F(DaemonReplay, CppSubscriberGetsExactlyNWithTrueDepth) {
       parts.push_back(std::move(m));
     } while (sub.get(zmq::sockopt::rcvmore));
     ASSERT_EQ(parts.size(), 3u);
-    const auto d = wire::decode_samples(parts[0].to_string_view(), parts[1].to_string_view(), parts[2].to_string_view());
+    const auto d =
+        wire::decode_samples(parts[0].to_string_view(), parts[1].to_string_view(), parts[2].to_string_view());
     EXPECT_EQ(d.header.rig, "adirondack");
     EXPECT_EQ(d.header.count, kBudget);
     ASSERT_EQ(d.samples.size(), kBudget);
     EXPECT_EQ(d.header.budget, kBudget);
-    EXPECT_EQ(d.header.mode, "naive2d");
+    EXPECT_EQ(d.header.mode, "fast");  // the default sampler
     if (k) {
       EXPECT_GT(d.header.seq, last_seq);
     }
@@ -82,9 +83,9 @@ TEST_F(DaemonReplay, CppSubscriberGetsExactlyNWithTrueDepth) {
 
 TEST_F(DaemonReplay, PythonExampleReadsClouds) {
   std::string out, err;
-  const int code = test::run("/usr/bin/python3",
-                             {STIPPLE_SOURCE_DIR "/tools/stipple_client.py", endpoint_, "--count", "3", "--timeout", "20"},
-                             &out, &err, std::chrono::seconds(40));
+  const int code = test::run(
+      "/usr/bin/python3", {STIPPLE_SOURCE_DIR "/tools/stipple_client.py", endpoint_, "--count", "3", "--timeout", "20"},
+      &out, &err, std::chrono::seconds(40));
   ASSERT_EQ(code, 0) << err << "\ndaemon:\n" << daemon_->err();
   int lines = 0;
   for (size_t p = out.find("count 1500 (budget 1500)"); p != std::string::npos;
@@ -97,12 +98,13 @@ TEST_F(DaemonReplay, PythonExampleReadsClouds) {
 
 TEST_F(DaemonReplay, StippleSubWritesPlyFiles) {
   std::string out, err;
-  ASSERT_EQ(test::run(kStipple, {"sub", endpoint_, "-o", (tmp_ / "out").string(), "--count", "3", "--timeout", "20"}, &out,
-                      &err, std::chrono::seconds(40)),
+  ASSERT_EQ(test::run(kStipple, {"sub", endpoint_, "-o", (tmp_ / "out").string(), "--count", "3", "--timeout", "20"},
+                      &out, &err, std::chrono::seconds(40)),
             0)
       << err;
   int files = 0;
-  for (const auto& e : std::filesystem::directory_iterator(tmp_ / "out" / "adirondack")) files += e.path().extension() == ".ply";
+  for (const auto& e : std::filesystem::directory_iterator(tmp_ / "out" / "adirondack"))
+    files += e.path().extension() == ".ply";
   EXPECT_EQ(files, 3);
   EXPECT_NE(out.find("1500/1500 samples"), std::string::npos) << out;
 }
@@ -120,8 +122,9 @@ TEST_F(DaemonReplay, SigintAndSigtermExitZeroPromptly) {
 TEST(DaemonReplayFinite, ExitsZeroWhenTheReplayEnds) {
   test::TempDir tmp;
   std::string out, err;
-  EXPECT_EQ(test::run(kStippled, {"--replay", test::middlebury_dir("ArtL").string(), "--pace", "fast", "--publish",
-                                  "ipc://" + (tmp / "s").string()},
+  EXPECT_EQ(test::run(kStippled,
+                      {"--replay", test::middlebury_dir("ArtL").string(), "--pace", "fast", "--publish",
+                       "ipc://" + (tmp / "s").string()},
                       &out, &err, std::chrono::seconds(30)),
             0)
       << err;

@@ -11,7 +11,8 @@ Scene load_scene(const std::string& name) {
   Scene s{drivers::open_capture(middlebury_dir(name)), {}, {}, {}};
   const auto& p = s.capture.manifest.pairs[0];
   s.pair.left.image = drivers::read_capture_image(s.capture.image_path(p.left.image), s.capture.calibration.image_size);
-  s.pair.right.image = drivers::read_capture_image(s.capture.image_path(p.right.image), s.capture.calibration.image_size);
+  s.pair.right.image =
+      drivers::read_capture_image(s.capture.image_path(p.right.image), s.capture.calibration.image_size);
   s.pair.left.side = Side::Left;
   s.pair.right.side = Side::Right;
   s.gt_disparity = read_pfm(middlebury_dir(name) / "disp0GT.pfm");

@@ -18,13 +18,15 @@ namespace {
 double min_pixel_distance(const std::vector<Sample>& s) {
   double best = INFINITY;
   for (size_t i = 0; i < s.size(); ++i)
-    for (size_t j = i + 1; j < s.size(); ++j) best = std::min<double>(best, std::hypot(s[i].u - s[j].u, s[i].v - s[j].v));
+    for (size_t j = i + 1; j < s.size(); ++j)
+      best = std::min<double>(best, std::hypot(s[i].u - s[j].u, s[i].v - s[j].v));
   return best;
 }
 
 // DESIGN.md's relative radius in the image plane: d_min / sqrt(2 A / (sqrt(3) N)), A = #POI px.
 double image_rho(const std::vector<Sample>& s, uint64_t poi_pixels) {
-  const double dmax = std::sqrt(2.0 * static_cast<double>(poi_pixels) / (std::sqrt(3.0) * static_cast<double>(s.size())));
+  const double dmax =
+      std::sqrt(2.0 * static_cast<double>(poi_pixels) / (std::sqrt(3.0) * static_cast<double>(s.size())));
   return min_pixel_distance(s) / dmax;
 }
 
@@ -48,6 +50,7 @@ TEST_P(Naive2dScene, ExactlyNWithImagePlaneRhoAtLeastHalf) {
   const auto& [scene, n] = GetParam();
   const Surface& s = Surfaces::get(scene);
   SamplerOptions o;
+  o.mode = SamplerMode::Naive2d;
   o.budget = n;
   const SampleCloud c = sample_surface(s, o, 7);
   ASSERT_EQ(c.samples.size(), n);
@@ -95,7 +98,7 @@ TEST(Naive2d, ReturnsExactlyNAndHonoursItsRadius) {
       for (size_t j = i + 1; j < r.pixels.size(); ++j)
         dmin = std::min(dmin, std::hypot(r.pixels[i] % 200 - r.pixels[j] % 200, r.pixels[i] / 200 - r.pixels[j] / 200));
     if (n > 1) {
-      EXPECT_GE(dmin, 2 * r.radius_px - 1e-9) << n;
+      EXPECT_GE(dmin, 2 * r.scale_px - 1e-9) << n;
     }
   }
 }
@@ -104,7 +107,7 @@ TEST(Naive2d, RadiusIsTheLargestThatFitsN) {
   const auto darts = disk_darts(200, 150, 3);
   const Naive2dResult r = naive2d_sample(darts, 200, 150, 400);
   // One more squared pixel of distance and a full pass no longer fits 400.
-  const int64_t d2 = std::llround(4 * r.radius_px * r.radius_px);
+  const int64_t d2 = std::llround(4 * r.scale_px * r.scale_px);
   std::vector<int> accepted;
   std::vector<char> taken(200 * 150, 0);
   for (int p : darts) {
@@ -122,6 +125,7 @@ TEST(Naive2d, RadiusIsTheLargestThatFitsN) {
 TEST(Naive2d, SameSeedSameOutputOtherSeedOtherOutput) {
   const Surface& s = Surfaces::get("Teddy");
   SamplerOptions o;
+  o.mode = SamplerMode::Naive2d;
   o.budget = 800;
   const SampleCloud a = sample_surface(s, o, 11), b = sample_surface(s, o, 11), c = sample_surface(s, o, 12);
   ASSERT_EQ(a.samples.size(), b.samples.size());
@@ -136,6 +140,7 @@ TEST(Naive2d, BudgetAboveThePoiIsClampedAndFlagged) {
   s.poi(cv::Rect(2, 2, 5, 4)).setTo(255);
   s.focal_px = 100;
   SamplerOptions o;
+  o.mode = SamplerMode::Naive2d;
   o.budget = 100;
   const SampleCloud c = sample_surface(s, o, 1);
   EXPECT_EQ(c.samples.size(), 20u);

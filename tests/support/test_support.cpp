@@ -13,12 +13,20 @@
 #include <stdexcept>
 #include <thread>
 
+#include "drivers/pfm.hpp"
+
 namespace stipple::test {
 namespace fs = std::filesystem;
 
-fs::path data_dir() { return STIPPLE_TEST_DATA_DIR; }
-fs::path middlebury_dir(const std::string& scene) { return data_dir() / "middlebury" / scene; }
-fs::path bundled_capture() { return data_dir() / "captures" / "adirondack"; }
+fs::path data_dir() {
+  return STIPPLE_TEST_DATA_DIR;
+}
+fs::path middlebury_dir(const std::string& scene) {
+  return data_dir() / "middlebury" / scene;
+}
+fs::path bundled_capture() {
+  return data_dir() / "captures" / "adirondack";
+}
 
 std::vector<std::string> middlebury_scenes() {
   std::vector<std::string> out;
@@ -29,18 +37,8 @@ std::vector<std::string> middlebury_scenes() {
 }
 
 cv::Mat read_pfm(const fs::path& file) {
-  std::ifstream in(file, std::ios::binary);
-  if (!in) throw std::runtime_error("cannot open " + file.string());
-  std::string magic;
-  int w = 0, h = 0;
-  double scale = 0;
-  in >> magic >> w >> h >> scale;
-  in.get();  // the single whitespace after the header
-  if (magic != "Pf") throw std::runtime_error(file.string() + ": only grayscale PFM supported");
-  cv::Mat m(h, w, CV_32FC1);
-  for (int row = h - 1; row >= 0; --row) in.read(reinterpret_cast<char*>(m.ptr<float>(row)), 4 * w);
-  if (!in) throw std::runtime_error(file.string() + ": truncated");
-  if (scale > 0) throw std::runtime_error(file.string() + ": big-endian PFM not supported");
+  cv::Mat m = drivers::read_pfm(file);
+  if (m.type() != CV_32FC1) throw std::runtime_error(file.string() + ": expected a grayscale PFM (Pf)");
   return m;
 }
 
@@ -98,7 +96,9 @@ Process::~Process() {
   }
 }
 
-void Process::signal(int sig) const { ::kill(pid_, sig); }
+void Process::signal(int sig) const {
+  ::kill(pid_, sig);
+}
 
 bool Process::running() {
   if (reaped_) return false;
@@ -118,8 +118,12 @@ int Process::wait(std::chrono::milliseconds timeout) {
   return -1;
 }
 
-std::string Process::out() const { return read_text(out_); }
-std::string Process::err() const { return read_text(err_); }
+std::string Process::out() const {
+  return read_text(out_);
+}
+std::string Process::err() const {
+  return read_text(err_);
+}
 
 int run(const std::string& program, const std::vector<std::string>& args, std::string* out, std::string* err,
         std::chrono::milliseconds timeout) {

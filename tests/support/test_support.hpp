@@ -5,9 +5,9 @@
 
 #include <chrono>
 #include <filesystem>
+#include <opencv2/core/mat.hpp>
 #include <string>
 #include <vector>
-#include <opencv2/core/mat.hpp>
 
 namespace stipple::test {
 
@@ -16,7 +16,8 @@ std::filesystem::path middlebury_dir(const std::string& scene);
 std::vector<std::string> middlebury_scenes();  // every scene under tests/data/middlebury
 std::filesystem::path bundled_capture();       // tests/data/captures/adirondack
 
-// PFM (Middlebury ground truth): CV_32FC1, top row first; inf stays inf.
+// PFM (Middlebury ground truth) through drivers::read_pfm: CV_32FC1, top row first;
+// inf stays inf. Throws unless the file is grayscale ("Pf").
 cv::Mat read_pfm(const std::filesystem::path& file);
 
 // A fresh directory, removed with the object.

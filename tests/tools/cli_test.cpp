@@ -38,7 +38,8 @@ TEST(Cli, BadInputExitsTwoWithOneLine) {
   // A bad value.
   test::write_text(tmp / "bad.json", R"({"replay": {"path": "x"}, "sampler": {"budget": -5}})");
   EXPECT_EQ(test::run(kStippled, {"--config", (tmp / "bad.json").string()}, &out, &err), 2);
-  EXPECT_EQ(err, "stippled: " + (tmp / "bad.json").string() + ": /sampler/budget: expected a non-negative integer, got -5\n");
+  EXPECT_EQ(
+      err, "stippled: " + (tmp / "bad.json").string() + ": /sampler/budget: expected a non-negative integer, got -5\n");
   // A capture that does not exist: found when the rig opens.
   EXPECT_EQ(test::run(kStippled, {"--replay", (tmp / "nocap").string()}, &out, &err), 2);
   EXPECT_NE(err.find((tmp / "nocap").string() + ": capture directory does not exist"), std::string::npos) << err;
@@ -55,8 +56,8 @@ TEST(Cli, SampleWritesPlyAndStats) {
   test::TempDir tmp;
   std::string out, err;
   ASSERT_EQ(test::run(kStipple,
-                      {"sample", test::middlebury_dir("ArtL").string(), "--budget", "300", "-o", (tmp / "a.ply").string(),
-                       "--stats-json", (tmp / "s.json").string()},
+                      {"sample", test::middlebury_dir("ArtL").string(), "--budget", "300", "-o",
+                       (tmp / "a.ply").string(), "--stats-json", (tmp / "s.json").string()},
                       &out, &err),
             0)
       << err;

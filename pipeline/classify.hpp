@@ -1,0 +1,49 @@
+#pragma once
+// Stage 2: pixel classification (paper: "Pixel classification", eq. 1; DESIGN.md
+// reading 4).
+//
+// T(p) = sum of N N^T over the (2n+1)^2 window of p's neighbours reachable without
+// crossing a cut edge (the text's dot is an outer product). Eigenvalues
+// l1 >= l2 >= l3 of that sum, unnormalised (l1 is about the number of window pixels
+// on a flat patch). High curvature where (l2 + l3) / l1 >= threshold. The
+// high-curvature set is thinned (Zhang-Suen, cv::ximgproc::thinning) and spurs
+// shorter than spur_length are pruned; a skeleton pixel where three or more branches
+// meet is a corner, other skeleton pixels are sharp, the rest smooth.
+//
+// Where three creases meet, the thinned band's junction sits off the vertex (the
+// band's outline rounds the vertex off: 5-6 px on BOX's bottom corner), while each
+// branch follows its crease within a pixel or two further out. So each junction is
+// moved to where its branches, extended as straight lines, meet (least squares), when
+// that point is within corner_search pixels and on the POI; a junction with fewer than
+// three branches long enough to fit (short bits of skeleton touching) is no corner.
+#include <opencv2/core/mat.hpp>
+
+#include "pipeline/poi_graph.hpp"
+
+namespace stipple::pipeline {
+
+struct ClassifyOptions {
+  int window = 3;           // n of eq. (1)
+  double threshold = 0.05;  // (l2 + l3) / l1 at or above this: high curvature
+  int spur_length = 15;     // px: skeleton branches ending freely and shorter than this are removed
+  int corner_search = 8;    // px: how far a junction may move to its branches' meeting point (0: stays)
+};
+
+struct Classification {
+  cv::Mat eigen;           // CV_32FC3 (l1, l2, l3), l1 >= l2 >= l3, unnormalised window sums
+  cv::Mat high_curvature;  // CV_8UC1 255 where (l2 + l3) / l1 >= threshold
+  cv::Mat skeleton;        // CV_8UC1 255 on the thinned, pruned high-curvature set
+  cv::Mat classes;         // CV_8UC1 PixelClass (0 smooth, 1 sharp, 2 corner); 0 outside the POI
+};
+
+// normals: CV_32FC3 unit normals (zero outside the POI).
+Classification classify_pixels(const cv::Mat& normals, const PoiGraph& graph, const ClassifyOptions& options);
+
+// Number of skeleton branches leaving pixel (u, v): the crossing number, 0 -> 1
+// transitions around its 8-neighbourhood. skeleton: CV_8UC1, non-zero on the skeleton.
+int branches(const cv::Mat& skeleton, int u, int v);
+
+// Removes branches that end freely and are shorter than `length` pixels.
+void prune_spurs(cv::Mat& skeleton, int length);
+
+}  // namespace stipple::pipeline

@@ -1,0 +1,345 @@
+#include "pipeline/fast_sampler.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <functional>
+#include <limits>
+#include <opencv2/core.hpp>
+#include <tuple>
+#include <unordered_map>
+
+namespace stipple::pipeline {
+namespace {
+
+constexpr float kInf = std::numeric_limits<float>::infinity();
+// Jamming coverage of random sequential adsorption of disks in 2D (Feder 1980):
+// a saturated dart-throwing set of disks of radius r covers this share of the area.
+constexpr double kJamming = 0.547;
+constexpr double kSurplus = 1.15;  // the pass aims at this many times N
+
+struct Neighbour {
+  int sample;
+  float d;  // geodesic distance (m), through their common boundary
+};
+
+class DartPass {
+ public:
+  explicit DartPass(const SamplingGraph& g) : g_(g) {
+    const size_t n = g.size();
+    field_.assign(n, kInf);
+    owner_.assign(n, -1);
+  }
+
+  // Throws every dart once at scale s; returns the accepted nodes.
+  std::vector<int> run(const std::vector<int>& darts, const std::vector<float>& f, float f_max, float s,
+                       const CancelToken* cancel, bool& cancelled) {
+    std::fill(field_.begin(), field_.end(), kInf);
+    std::fill(owner_.begin(), owner_.end(), -1);
+    std::vector<int> samples;
+    neighbours_.clear();
+    sf_.clear();
+    const float cap = s * f_max;
+    for (size_t i = 0; i < darts.size(); ++i) {
+      if (cancel && (i & 4095) == 0 && cancel->cancelled()) {
+        cancelled = true;
+        return samples;
+      }
+      const int p = darts[i];
+      const float sp = s * f[static_cast<size_t>(p)];
+      if (field_[static_cast<size_t>(p)] < sp) continue;  // within s (f_p + f_q) of some q
+      const int id = static_cast<int>(samples.size());
+      samples.push_back(p);
+      neighbours_.emplace_back();
+      sf_.push_back(sp);
+      grow(p, id, -sp, cap);
+    }
+    return samples;
+  }
+
+  std::vector<std::vector<Neighbour>>& neighbours() { return neighbours_; }
+
+ private:
+  struct Item {
+    float key;
+    int node;
+    bool operator>(const Item& o) const { return key > o.key; }
+  };
+
+  // Dijkstra from `source` with start value `start` (= -s f_source): lowers the field
+  // where the new sample is the nearest (additively weighted), up to `cap`. Where its
+  // front meets another sample's region it notes the pair: d(id, other) is at most
+  // d(id, x) + l + d(q, other) over the edges (x, q) where they meet.
+  void grow(int source, int id, float start, float cap) {
+    heap_.clear();
+    contacts_.clear();
+    field_[static_cast<size_t>(source)] = start;
+    owner_[static_cast<size_t>(source)] = id;
+    heap_.push_back({start, source});
+    const float s_id = -start;
+    while (!heap_.empty()) {
+      std::pop_heap(heap_.begin(), heap_.end(), std::greater<>{});
+      const Item it = heap_.back();
+      heap_.pop_back();
+      const auto node = static_cast<size_t>(it.node);
+      if (it.key > field_[node] || owner_[node] != id) continue;
+      g_.for_each_neighbour(it.node, [&](int q, float l) {
+        const float val = it.key + l;
+        const auto qi = static_cast<size_t>(q);
+        const int other = owner_[qi];
+        if (val < field_[qi] && val < cap) {
+          field_[qi] = val;
+          owner_[qi] = id;
+          heap_.push_back({val, q});
+          std::push_heap(heap_.begin(), heap_.end(), std::greater<>{});
+        } else if (other >= 0 && other != id) {
+          const float d = (val + s_id) + (field_[qi] + sf_[static_cast<size_t>(other)]);
+          auto c =
+              std::find_if(contacts_.begin(), contacts_.end(), [&](const Neighbour& n) { return n.sample == other; });
+          if (c == contacts_.end())
+            contacts_.push_back({other, d});
+          else
+            c->d = std::min(c->d, d);
+        }
+      });
+    }
+    for (const Neighbour& c : contacts_) add_pair(id, c.sample, c.d);
+  }
+
+  void add_pair(int a, int b, float d) {
+    for (int k = 0; k < 2; ++k) {
+      auto& list = neighbours_[static_cast<size_t>(k ? b : a)];
+      const int other = k ? a : b;
+      auto it = std::find_if(list.begin(), list.end(), [&](const Neighbour& n) { return n.sample == other; });
+      if (it == list.end())
+        list.push_back({other, d});
+      else
+        it->d = std::min(it->d, d);
+    }
+  }
+
+  const SamplingGraph& g_;
+  std::vector<float> field_;
+  std::vector<int> owner_;
+  std::vector<Item> heap_;
+  std::vector<Neighbour> contacts_;
+  std::vector<float> sf_;  // per sample: s f
+  std::vector<std::vector<Neighbour>> neighbours_;
+};
+
+// Removes `count` samples, the most crowded first (weight: sum over neighbours of
+// (2 - d / (s (f_a + f_b)))^8 while d < 2 s (f_a + f_b)), smooth ones before features.
+std::vector<char> eliminate(const std::vector<int>& samples, std::vector<std::vector<Neighbour>>& nb,
+                            const std::vector<float>& f, const std::vector<uint8_t>& smooth, float s, size_t count,
+                            const std::vector<char>& gone) {
+  const size_t m = samples.size();
+  std::vector<char> removed = gone;
+  if (count == 0) return removed;
+  auto contribution = [&](size_t a, const Neighbour& n) {
+    const double r =
+        s * (f[static_cast<size_t>(samples[a])] + f[static_cast<size_t>(samples[static_cast<size_t>(n.sample)])]);
+    const double x = 2.0 - n.d / r;
+    return x > 0 ? std::pow(x, 8) : 0.0;
+  };
+  std::vector<double> weight(m, 0);
+  for (size_t a = 0; a < m; ++a)
+    for (const Neighbour& n : nb[a])
+      if (!removed[static_cast<size_t>(n.sample)]) weight[a] += contribution(a, n);
+  // Max-heap on (tier, weight, index): smooth samples (tier 1) go before features.
+  using Key = std::tuple<int, double, int>;
+  std::vector<Key> heap;
+  heap.reserve(m);
+  for (size_t a = 0; a < m; ++a)
+    if (!removed[a])
+      heap.emplace_back(smooth[static_cast<size_t>(samples[a])] ? 1 : 0, weight[a], -static_cast<int>(a));
+  std::make_heap(heap.begin(), heap.end());
+  size_t done = 0;
+  while (done < count && !heap.empty()) {
+    std::pop_heap(heap.begin(), heap.end());
+    const auto [tier, w, neg] = heap.back();
+    (void)tier;
+    heap.pop_back();
+    const auto a = static_cast<size_t>(-neg);
+    if (removed[a] || w != weight[a]) continue;  // stale
+    removed[a] = 1;
+    ++done;
+    for (const Neighbour& n : nb[a]) {
+      const auto b = static_cast<size_t>(n.sample);
+      if (removed[b]) continue;
+      weight[b] -= contribution(b, {static_cast<int>(a), n.d});
+      heap.emplace_back(smooth[static_cast<size_t>(samples[b])] ? 1 : 0, weight[b], -static_cast<int>(b));
+      std::push_heap(heap.begin(), heap.end());
+    }
+  }
+  return removed;
+}
+
+// Farthest-point order of the given nodes on the graph: each next node is the one
+// farthest (geodesically) from those before it.
+std::vector<int> farthest_point_order(const SamplingGraph& g, const std::vector<int>& nodes) {
+  if (nodes.size() < 3) return nodes;
+  const size_t cells = g.size();
+  std::vector<float> dist(cells, kInf);
+  std::vector<int> which(cells, -1);
+  for (size_t i = 0; i < nodes.size(); ++i) which[static_cast<size_t>(nodes[i])] = static_cast<int>(i);
+  std::vector<char> taken(nodes.size(), 0);
+  std::vector<std::pair<float, int>> cand;  // lazy max-heap over candidate samples
+  std::vector<std::pair<float, int>> heap;
+  std::vector<int> order;
+  order.reserve(nodes.size());
+  auto add = [&](size_t i) {
+    taken[i] = 1;
+    order.push_back(nodes[i]);
+    heap.clear();
+    dist[static_cast<size_t>(nodes[i])] = 0;
+    heap.emplace_back(0.0f, nodes[i]);
+    while (!heap.empty()) {
+      std::pop_heap(heap.begin(), heap.end(), std::greater<>{});
+      const auto [d, x] = heap.back();
+      heap.pop_back();
+      if (d > dist[static_cast<size_t>(x)]) continue;
+      const int j = which[static_cast<size_t>(x)];
+      if (j >= 0 && !taken[static_cast<size_t>(j)]) {
+        cand.emplace_back(d, j);
+        std::push_heap(cand.begin(), cand.end());
+      }
+      g.for_each_neighbour(x, [&](int q, float l) {
+        const float nd = d + l;
+        if (nd < dist[static_cast<size_t>(q)]) {
+          dist[static_cast<size_t>(q)] = nd;
+          heap.emplace_back(nd, q);
+          std::push_heap(heap.begin(), heap.end(), std::greater<>{});
+        }
+      });
+    }
+  };
+  add(0);  // the first sample of the set (features come first)
+  while (order.size() < nodes.size()) {
+    size_t next = SIZE_MAX;
+    while (!cand.empty()) {
+      std::pop_heap(cand.begin(), cand.end());
+      const auto [d, j] = cand.back();
+      cand.pop_back();
+      if (!taken[static_cast<size_t>(j)] && d == dist[static_cast<size_t>(nodes[static_cast<size_t>(j)])]) {
+        next = static_cast<size_t>(j);
+        break;
+      }
+    }
+    if (next == SIZE_MAX)  // unreachable from every sample so far: another component
+      for (size_t i = 0; i < nodes.size(); ++i)
+        if (!taken[i] && std::isinf(dist[static_cast<size_t>(nodes[i])])) {
+          next = i;
+          break;
+        }
+    if (next == SIZE_MAX) break;
+    add(next);
+  }
+  return order;
+}
+
+}  // namespace
+
+// Pairs of samples closer in 3D than s (f_a + f_b), checked on the full-resolution
+// graph; returns per sample whether it conflicts with an earlier one.
+std::vector<char> fine_conflicts(const Surface& surface, const SamplingGraph& g, const std::vector<int>& samples,
+                                 const std::vector<float>& f, float s, FastResult& r) {
+  const size_t m = samples.size();
+  std::vector<char> out(m, 0);
+  if (g.block_size() == 1 || m < 2) return out;  // the graph is the full-resolution graph: exact already
+  const int W = surface.poi.cols;
+  float f_max = 0;
+  for (int node : samples) f_max = std::max(f_max, f[static_cast<size_t>(node)]);
+  const double cell = 2.0 * s * f_max;
+  auto point = [&](size_t i) {
+    const int p = g.pixel(samples[i]);
+    return surface.points.at<cv::Vec3f>(p / W, p % W);
+  };
+  auto key = [&](const cv::Vec3f& x, int dx, int dy, int dz) {
+    const auto c = [&](float v, int d) { return static_cast<int64_t>(std::floor(v / cell)) + d; };
+    return (c(x[0], dx) * 73856093) ^ (c(x[1], dy) * 19349663) ^ (c(x[2], dz) * 83492791);
+  };
+  std::unordered_multimap<int64_t, size_t> grid;
+  grid.reserve(2 * m);
+  for (size_t i = 0; i < m; ++i) grid.emplace(key(point(i), 0, 0, 0), i);
+  GeodesicSearch search(surface.graph);
+  for (size_t i = 0; i < m; ++i) {
+    if (out[i]) continue;
+    const cv::Vec3f a = point(i);
+    const float fa = f[static_cast<size_t>(samples[i])];
+    for (int dx = -1; dx <= 1; ++dx)
+      for (int dy = -1; dy <= 1; ++dy)
+        for (int dz = -1; dz <= 1; ++dz) {
+          auto range = grid.equal_range(key(a, dx, dy, dz));
+          for (auto it = range.first; it != range.second; ++it) {
+            const size_t j = it->second;
+            if (j <= i || out[j]) continue;
+            const float limit = s * (fa + f[static_cast<size_t>(samples[j])]);
+            const cv::Vec3f d = point(j) - a;
+            if (d.dot(d) >= limit * limit) continue;
+            ++r.suspicious;
+            if (search.within(g.pixel(samples[i]), g.pixel(samples[j]), limit, surface.points)) {
+              ++r.conflicts;
+              out[j] = 1;  // the later one: samples are in acceptance (feature) order
+            }
+          }
+        }
+  }
+  return out;
+}
+
+FastResult fast_sample(const Surface& surface, const SamplingGraph& g, const std::vector<int>& darts,
+                       const std::vector<float>& f, const std::vector<uint8_t>& smooth, uint64_t n, bool progressive,
+                       const CancelToken* cancel) {
+  FastResult r;
+  const auto t_start = std::chrono::steady_clock::now();
+  const size_t want = static_cast<size_t>(std::min<uint64_t>(n, darts.size()));
+  if (want == 0) return r;
+  if (want == darts.size()) {
+    r.nodes = darts;
+    return r;
+  }
+  float f_max = 0;
+  double weighted_area = 0;  // sum of a / f^2: what N disks of radius s f cover, up to s^2
+  for (int p : darts) {
+    const double fp = f[static_cast<size_t>(p)];
+    f_max = std::max(f_max, static_cast<float>(fp));
+    weighted_area += g.area(p) / (fp * fp);
+  }
+  // Saturated dart throwing: N pi s^2 = jamming * sum(a / f^2).
+  double s = std::sqrt(kJamming * weighted_area / (M_PI * kSurplus * static_cast<double>(want)));
+  DartPass pass(g);
+  std::vector<int> samples;
+  for (int attempt = 0; attempt < 6; ++attempt) {
+    ++r.passes;
+    samples = pass.run(darts, f, f_max, static_cast<float>(s), cancel, r.cancelled);
+    if (r.cancelled) return r;
+    if (samples.size() >= want) break;
+    // Short: the count goes as 1 / s^2; aim at the surplus again.
+    s *= std::sqrt(static_cast<double>(samples.size()) / (kSurplus * static_cast<double>(want)));
+  }
+  r.thrown = samples.size();
+  r.scale = s;
+  const auto t_pass = std::chrono::steady_clock::now();
+  const std::vector<char> conflict = fine_conflicts(surface, g, samples, f, static_cast<float>(s), r);
+  const auto t_fine = std::chrono::steady_clock::now();
+  size_t kept = 0;
+  for (char c : conflict) kept += !c;
+  if (kept < want) {
+    // Pathological (a graph too small for its darts): return what fitted, flagged by the caller.
+    for (size_t i = 0; i < samples.size(); ++i)
+      if (!conflict[i]) r.nodes.push_back(samples[i]);
+    return r;
+  }
+  const std::vector<char> removed =
+      eliminate(samples, pass.neighbours(), f, smooth, static_cast<float>(s), kept - want, conflict);
+  for (size_t i = 0; i < samples.size(); ++i)
+    if (!removed[i]) r.nodes.push_back(samples[i]);
+  const auto t_elim = std::chrono::steady_clock::now();
+  r.pass_ms = std::chrono::duration<double, std::milli>(t_pass - t_start).count();
+  r.check_ms = std::chrono::duration<double, std::milli>(t_fine - t_pass).count();
+  r.eliminate_ms = std::chrono::duration<double, std::milli>(t_elim - t_fine).count();
+  if (progressive) r.nodes = farthest_point_order(g, r.nodes);
+  return r;
+}
+
+}  // namespace stipple::pipeline

@@ -1,0 +1,169 @@
+#include "pipeline/sampling_graph.hpp"
+
+#include <array>
+#include <cmath>
+#include <opencv2/core.hpp>
+
+namespace stipple::pipeline {
+namespace {
+
+struct Slot {
+  int node = -1;
+  float len = 0;
+};
+
+// Keeps the shortest edge to `to` in a small list.
+template <size_t N>
+void keep(std::array<Slot, N>& list, int to, float len) {
+  for (Slot& s : list) {
+    if (s.node == to) {
+      s.len = std::min(s.len, len);
+      return;
+    }
+    if (s.node < 0) {
+      s = {to, len};
+      return;
+    }
+  }
+}
+
+float distance(const cv::Vec3f& a, const cv::Vec3f& b) {
+  const cv::Vec3f d = a - b;
+  return std::sqrt(d.dot(d));
+}
+
+}  // namespace
+
+SamplingGraph::SamplingGraph(const Surface& s, int k) : k_(std::max(1, k)) {
+  const PoiGraph& g = s.graph;
+  const int W = g.width(), H = g.height();
+  const size_t cells = static_cast<size_t>(W) * static_cast<size_t>(H);
+  const auto* pts = s.points.ptr<cv::Vec3f>(0);
+  node_of_.assign(cells, -1);
+  const bool classified = !s.classes.empty();
+  const int bw = k_ > 1 ? W / k_ : 0, bh = k_ > 1 ? H / k_ : 0;
+  // Simple blocks first, in raster order; block_node[by * bw + bx] is the node or -1.
+  std::vector<int> block_node(static_cast<size_t>(bw) * bh, -1);
+  for (int by = 0; by < bh; ++by)
+    for (int bx = 0; bx < bw; ++bx) {
+      bool simple = true;
+      int rep = -1, rank = -1;
+      double best = 0;
+      const double cx = bx * k_ + (k_ - 1) / 2.0, cy = by * k_ + (k_ - 1) / 2.0;
+      for (int v = by * k_; v < (by + 1) * k_ && simple; ++v)
+        for (int u = bx * k_; u < (bx + 1) * k_; ++u) {
+          const int p = v * W + u;
+          if (!g.in_poi(p) || (u + 1 < (bx + 1) * k_ && !g.joined(p, 0)) ||
+              (v + 1 < (by + 1) * k_ && !g.joined(p, 2))) {
+            simple = false;
+            break;
+          }
+          const int r = classified ? s.classes.at<uint8_t>(v, u) : 0;  // corner 2 > sharp 1 > smooth 0
+          const double d2 = (u - cx) * (u - cx) + (v - cy) * (v - cy);
+          if (r > rank || (r == rank && d2 < best)) {
+            rep = p;
+            rank = r;
+            best = d2;
+          }
+        }
+      if (!simple) continue;
+      const int node = static_cast<int>(pixel_.size());
+      block_node[static_cast<size_t>(by * bw + bx)] = node;
+      pixel_.push_back(rep);
+      for (int v = by * k_; v < (by + 1) * k_; ++v) std::fill_n(node_of_.begin() + v * W + bx * k_, k_, node);
+    }
+  simple_ = pixel_.size();
+  for (int p = 0; p < W * H; ++p)
+    if (g.in_poi(p) && node_of_[static_cast<size_t>(p)] < 0) {
+      node_of_[static_cast<size_t>(p)] = static_cast<int>(pixel_.size());
+      pixel_.push_back(p);
+    }
+  const size_t n = pixel_.size();
+  // Area a node stands for: its pixels times the area of its representative's pixel
+  // (the parallelogram of its right and down edges; a frontal pixel's where those are
+  // missing). Only the scale prediction uses it.
+  area_.resize(n);
+  for (size_t node = 0; node < n; ++node) {
+    const int p = pixel_[node];
+    const cv::Vec3f o = pts[p];
+    float a = o[2] * o[2] / static_cast<float>(s.focal_px * s.focal_px);
+    if (g.joined(p, 0) && g.joined(p, 2)) {
+      const cv::Vec3f c = (pts[p + 1] - o).cross(pts[p + W] - o);
+      a = std::sqrt(c.dot(c));
+    }
+    area_[node] = a * static_cast<float>(node < simple_ ? k_ * k_ : 1);
+  }
+
+  // Edges. Between two neighbouring simple blocks (joined across their border): the
+  // chord between their representatives — both blocks are all surface, joined inside,
+  // so the chord is the short path through them (and never longer than the fine one:
+  // the full-resolution check guards the other side). In one of eight slots. An edge
+  // with a pixel node on one end lives in that pixel's list (at most eight
+  // neighbours), its length the fine edge's plus the chord from the block's
+  // representative to the pixel the edge enters it by.
+  std::vector<std::array<Slot, 8>> slots(n);
+  constexpr int kBu[4] = {1, -1, 0, 1}, kBv[4] = {0, 1, 1, 1};
+  for (int by = 0; by < bh; ++by)
+    for (int bx = 0; bx < bw; ++bx) {
+      const int a = block_node[static_cast<size_t>(by * bw + bx)];
+      if (a < 0) continue;
+      for (int d = 0; d < 4; ++d) {
+        const int nx = bx + kBu[d], ny = by + kBv[d];
+        if (nx < 0 || nx >= bw || ny >= bh) continue;
+        const int b = block_node[static_cast<size_t>(ny * bw + nx)];
+        if (b < 0) continue;
+        // Joined across the border: a fine edge in the same direction from one of A's
+        // pixels on the side (or corner) facing B.
+        bool joined = false;
+        if (d == 0 || d == 2) {
+          for (int i = 0; i < k_ && !joined; ++i) {
+            const int u = d == 0 ? (bx + 1) * k_ - 1 : bx * k_ + i, v = d == 0 ? by * k_ + i : (by + 1) * k_ - 1;
+            joined = g.joined(v * W + u, d);
+          }
+        } else {
+          const int u = d == 1 ? bx * k_ : (bx + 1) * k_ - 1, v = (by + 1) * k_ - 1;
+          joined = g.joined(v * W + u, d);
+        }
+        if (!joined) continue;
+        const float l = distance(pts[pixel_[static_cast<size_t>(a)]], pts[pixel_[static_cast<size_t>(b)]]);
+        keep(slots[static_cast<size_t>(a)], b, l);
+        keep(slots[static_cast<size_t>(b)], a, l);
+      }
+    }
+  for (size_t a = simple_; a < n; ++a) {
+    const int p = pixel_[a];
+    g.for_each_neighbour(p, [&](int q, float l) {
+      const int b = node_of_[static_cast<size_t>(q)];
+      if (b < 0 || b == static_cast<int>(a)) return;
+      const int rb = pixel_[static_cast<size_t>(b)];
+      keep(slots[a], b, l + (rb == q ? 0.0f : distance(pts[rb], pts[q])));
+    });
+  }
+  // CSR. A block's pixel-node neighbours are those whose lists hold the block.
+  std::vector<uint32_t> extra(n + 1, 0);
+  for (size_t a = simple_; a < n; ++a)
+    for (const Slot& sl : slots[a])
+      if (sl.node >= 0 && static_cast<size_t>(sl.node) < simple_) ++extra[static_cast<size_t>(sl.node)];
+  offset_.assign(n + 1, 0);
+  for (size_t a = 0; a < n; ++a) {
+    uint32_t deg = a < simple_ ? extra[a] : 0;
+    for (const Slot& sl : slots[a]) deg += sl.node >= 0;
+    offset_[a + 1] = offset_[a] + deg;
+  }
+  adj_.resize(offset_[n]);
+  len_.resize(offset_[n]);
+  std::vector<uint32_t> fill(offset_.begin(), offset_.end() - 1);
+  for (size_t a = 0; a < n; ++a)
+    for (const Slot& sl : slots[a]) {
+      if (sl.node < 0) continue;
+      const auto b = static_cast<size_t>(sl.node);
+      adj_[fill[a]] = sl.node;
+      len_[fill[a]++] = sl.len;
+      if (a >= simple_ && b < simple_) {
+        adj_[fill[b]] = static_cast<int>(a);
+        len_[fill[b]++] = sl.len;
+      }
+    }
+}
+
+}  // namespace stipple::pipeline

@@ -1,0 +1,50 @@
+#pragma once
+// The fast sampler's multi-resolution geodesic graph. The image is cut into k x k
+// blocks; a block that is simple — all its pixels in the POI and joined to each other
+// by uncut edges — becomes one node, standing for one representative pixel (a corner
+// pixel if it has one, else a sharp one, else its centre). Every pixel of any other
+// block (at discontinuities, holes, POI borders) stays a node of its own. An edge
+// joins two nodes wherever a fine edge joins two of their pixels; its length is the
+// fine edge's plus, on each side, the 3D distance from the node's representative to
+// the pixel it leaves from. So the graph separates only what the fine graph
+// separates, is fine where the surface is intricate, and coarse where it is simple.
+// k = 1 is the full-resolution graph.
+//
+// Its geodesics stay within a few per cent of the full-resolution graph's at the
+// distances sampling cares about (tests/pipeline/fast_sampler_test.cpp measures it).
+#include <cstdint>
+#include <vector>
+
+#include "pipeline/surface.hpp"
+
+namespace stipple::pipeline {
+
+class SamplingGraph {
+ public:
+  SamplingGraph(const Surface& surface, int k);
+
+  int block_size() const { return k_; }
+  size_t size() const { return pixel_.size(); }
+  int pixel(int node) const { return pixel_[static_cast<size_t>(node)]; }        // representative (v * W + u)
+  float area(int node) const { return area_[static_cast<size_t>(node)]; }        // m^2 of surface it stands for
+  int node_of(int pixel) const { return node_of_[static_cast<size_t>(pixel)]; }  // -1 outside the POI
+  size_t simple_blocks() const { return simple_; }
+
+  template <class F>
+  void for_each_neighbour(int node, F&& f) const {
+    const auto n = static_cast<size_t>(node);
+    for (uint32_t i = offset_[n]; i < offset_[n + 1]; ++i) f(adj_[i], len_[i]);
+  }
+
+ private:
+  int k_;
+  std::vector<int> pixel_;
+  std::vector<float> area_;
+  std::vector<int> node_of_;
+  std::vector<uint32_t> offset_;
+  std::vector<int> adj_;
+  std::vector<float> len_;
+  size_t simple_ = 0;
+};
+
+}  // namespace stipple::pipeline

@@ -1,0 +1,182 @@
+// Normals, classification and radii on exact synthetic disparity maps: planes, a
+// crease, a corner where three planes meet, and a depth discontinuity.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <functional>
+#include <opencv2/core.hpp>
+
+#include "common/types/sample_cloud.hpp"
+#include "pipeline/classify.hpp"
+#include "pipeline/normals.hpp"
+#include "pipeline/radius.hpp"
+#include "pipeline/triangulate.hpp"
+
+namespace stipple::pipeline {
+namespace {
+
+constexpr double kF = 500, kCx = 160, kCy = 120, kB = 0.1;
+const cv::Mat kQ = (cv::Mat_<double>(4, 4) << 1, 0, 0, -kCx, 0, 1, 0, -kCy, 0, 0, 0, kF, 0, 0, 1 / kB, 0);
+
+// A scene as planes: each pixel takes the nearest plane its ray hits (n . X = h,
+// n towards the camera). Returns the disparity f B / Z.
+struct Plane {
+  cv::Vec3d n;
+  double h;
+};
+cv::Mat render(const std::vector<Plane>& planes, int w = 320, int h = 240, cv::Mat* id = nullptr) {
+  cv::Mat d(h, w, CV_32FC1, cv::Scalar(std::numeric_limits<float>::quiet_NaN()));
+  if (id) *id = cv::Mat(h, w, CV_8UC1, cv::Scalar(255));
+  for (int v = 0; v < h; ++v)
+    for (int u = 0; u < w; ++u) {
+      const cv::Vec3d ray((u - kCx) / kF, (v - kCy) / kF, 1.0);
+      double best = INFINITY;
+      int which = -1;
+      for (size_t i = 0; i < planes.size(); ++i) {
+        const double t = planes[i].h / planes[i].n.dot(ray);  // Z of the hit (ray has z = 1)
+        if (t > 0 && t < best) {
+          best = t;
+          which = static_cast<int>(i);
+        }
+      }
+      if (which < 0) continue;
+      d.at<float>(v, u) = static_cast<float>(kF * kB / best);
+      if (id) id->at<uint8_t>(v, u) = static_cast<uint8_t>(which);
+    }
+  return d;
+}
+
+cv::Vec3d unit(cv::Vec3d v) {
+  return v / cv::norm(v);
+}
+
+struct Fixture {
+  cv::Mat disparity, poi;
+  PoiGraph graph;
+  Normals normals;
+  explicit Fixture(const cv::Mat& d, int window = 3) : disparity(d) {
+    poi = cv::Mat(d.size(), CV_8UC1);
+    for (int v = 0; v < d.rows; ++v)
+      for (int u = 0; u < d.cols; ++u) poi.at<uint8_t>(v, u) = std::isfinite(d.at<float>(v, u)) ? 255 : 0;
+    graph = PoiGraph(poi, d, {});
+    NormalsOptions o;
+    o.window = window;
+    normals = estimate_normals(d, graph, kQ, o);
+  }
+};
+
+TEST(Normals, ExactOnATiltedPlaneAndOrientedTowardsTheCamera) {
+  // Occupies the whole image: a plane tilted about both axes, facing the camera.
+  const cv::Vec3d n = unit({0.3, -0.4, -1.0});
+  Fixture fx(render({{n, -1.5}}));
+  const int w = fx.poi.cols, h = fx.poi.rows;
+  double worst = 0;
+  for (int v = 0; v < h; v += 7)
+    for (int u = 0; u < w; u += 7) {
+      const cv::Vec3f m = fx.normals.normals.at<cv::Vec3f>(v, u);
+      worst = std::max(worst, std::acos(std::min(1.0, cv::Vec3d(m).dot(n))));
+      EXPECT_NEAR(cv::norm(m), 1.0, 1e-5);
+    }
+  EXPECT_LT(worst, 1e-3) << "radians";  // planes are planes in disparity space: the fit is exact
+  // The fitted disparity is the plane's disparity.
+  EXPECT_NEAR(fx.normals.disparity.at<float>(100, 100), fx.disparity.at<float>(100, 100), 1e-3);
+}
+
+TEST(Normals, NeverAcrossACutEdge) {
+  // A near plane on the left half, a far plane behind: a depth discontinuity.
+  cv::Mat d = render({{unit({0, 0, -1}), -3.0}});
+  cv::Mat near = render({{unit({0.5, 0, -1}), -1.0}});
+  for (int v = 0; v < d.rows; ++v)
+    for (int u = 0; u < 160; ++u) d.at<float>(v, u) = near.at<float>(v, u);
+  Fixture fx(d, 6);
+  // Right next to the discontinuity each side keeps its own normal.
+  const cv::Vec3d left = cv::Vec3d(fx.normals.normals.at<cv::Vec3f>(120, 159));
+  const cv::Vec3d right = cv::Vec3d(fx.normals.normals.at<cv::Vec3f>(120, 160));
+  EXPECT_GT(left.dot(unit({0.5, 0, -1})), 0.9999);
+  EXPECT_GT(right.dot(cv::Vec3d(0, 0, -1)), 0.9999);
+}
+
+// Two planes meeting in a vertical crease (a convex "roof" seen from the front).
+cv::Mat crease(cv::Mat* id = nullptr) {
+  return render({{unit({-0.6, 0, -1}), -1.2}, {unit({0.6, 0, -1}), -1.2}}, 320, 240, id);
+}
+
+TEST(Classify, FlatIsSmoothAndACreaseIsOneSharpLine) {
+  {
+    Fixture fx(render({{unit({0.2, 0.1, -1}), -1.5}}));
+    const Classification c = classify_pixels(fx.normals.normals, fx.graph, {});
+    EXPECT_EQ(cv::countNonZero(c.classes), 0);
+    EXPECT_EQ(cv::countNonZero(c.high_curvature), 0);
+    const cv::Vec3f l = c.eigen.at<cv::Vec3f>(100, 100);
+    EXPECT_NEAR(l[0], 49.0, 1e-3);  // unnormalised: l1 is the window's pixel count on a plane
+    EXPECT_NEAR(l[1], 0.0, 1e-4);
+  }
+  cv::Mat id;
+  Fixture fx(crease(&id));
+  const Classification c = classify_pixels(fx.normals.normals, fx.graph, {});
+  // The crease is the column where the plane id changes.
+  int sharp = 0, off = 0;
+  for (int v = 0; v < id.rows; ++v)
+    for (int u = 0; u < id.cols; ++u) {
+      if (c.classes.at<uint8_t>(v, u) != static_cast<uint8_t>(PixelClass::Sharp)) continue;
+      ++sharp;
+      int du = 99;
+      for (int x = 1; x < id.cols; ++x)
+        if (id.at<uint8_t>(v, x) != id.at<uint8_t>(v, x - 1)) du = std::min(du, std::abs(u - x));
+      off += du > 2;
+    }
+  EXPECT_GT(sharp, id.rows * 8 / 10) << "a line along the crease";
+  EXPECT_EQ(off, 0) << "every sharp pixel within 2 px of the crease";
+  EXPECT_EQ(cv::countNonZero(c.classes == static_cast<uint8_t>(PixelClass::Corner)), 0);
+}
+
+TEST(Classify, ThreePlanesMeetInACorner) {
+  // A cube corner pointing at the camera: three planes, three creases, one vertex.
+  const cv::Vec3d a = unit({1, 0.6, -1}), b = unit({-1, 0.6, -1}), c3 = unit({0, -1, -0.6});
+  const cv::Vec3d X(0.0, 0.0, 1.0);  // the vertex, on the optical axis
+  const cv::Mat d = render({{-a, -a.dot(X)}, {-b, -b.dot(X)}, {-c3, -c3.dot(X)}});
+  Fixture fx(d);
+  const Classification c = classify_pixels(fx.normals.normals, fx.graph, {});
+  double nearest = INFINITY;
+  for (int v = 0; v < d.rows; ++v)
+    for (int u = 0; u < d.cols; ++u)
+      if (c.classes.at<uint8_t>(v, u) == static_cast<uint8_t>(PixelClass::Corner))
+        nearest = std::min(nearest, std::hypot(u - kCx, v - kCy));
+  EXPECT_LE(nearest, 3.0) << "a corner pixel within 3 px of the projected vertex";
+}
+
+TEST(Classify, SpursAreBranchesAndJunctionsCount) {
+  cv::Mat s = cv::Mat::zeros(30, 40, CV_8UC1);
+  for (int u = 2; u < 38; ++u) s.at<uint8_t>(15, u) = 255;   // a long line
+  for (int v = 12; v < 15; ++v) s.at<uint8_t>(v, 20) = 255;  // a 3-pixel spur off it
+  EXPECT_EQ(branches(s, 20, 15), 3);
+  EXPECT_EQ(branches(s, 10, 15), 2);
+  EXPECT_EQ(branches(s, 2, 15), 1);
+  prune_spurs(s, 6);
+  EXPECT_EQ(s.at<uint8_t>(12, 20), 0);
+  EXPECT_EQ(s.at<uint8_t>(14, 20), 0);
+  EXPECT_EQ(s.at<uint8_t>(15, 20), 255) << "the junction stays";
+  EXPECT_EQ(cv::countNonZero(s), 36) << "the line stays whole";
+  cv::Mat dot = cv::Mat::zeros(10, 10, CV_8UC1);
+  dot.at<uint8_t>(5, 5) = dot.at<uint8_t>(5, 6) = 255;
+  prune_spurs(dot, 6);
+  EXPECT_EQ(cv::countNonZero(dot), 0) << "short isolated bits go";
+}
+
+TEST(Radius, EquationsTwoAndThree) {
+  EXPECT_NEAR(base_radius(90000, 100, 0.002), (1.0 / 3.0) * 30 * 0.002, 1e-12);
+  cv::Mat poi(1, 3, CV_8UC1, cv::Scalar(255)), cls(1, 3, CV_8UC1), eig(1, 3, CV_32FC3);
+  cls.at<uint8_t>(0, 0) = 0;
+  cls.at<uint8_t>(0, 1) = 1;
+  cls.at<uint8_t>(0, 2) = 2;
+  eig.setTo(cv::Scalar(40.0f, 0.2f, 0.05f));
+  const cv::Mat f = relative_radius(poi, cls, eig, {}, false);
+  EXPECT_NEAR(f.at<float>(0, 0), 1 + std::exp(-6 * 0.2) + std::exp(-6 * 0.05), 1e-6);
+  EXPECT_NEAR(f.at<float>(0, 1), 1 + std::exp(-8 * 0.2) + std::exp(-8 * 0.05), 1e-6);
+  EXPECT_EQ(f.at<float>(0, 2), 1.0f);
+  const cv::Mat u = relative_radius(poi, cls, eig, {}, true);
+  EXPECT_EQ(cv::countNonZero(u != 1.0f), 0);
+}
+
+}  // namespace
+}  // namespace stipple::pipeline

@@ -1,7 +1,5 @@
 #include "pipeline/classify.hpp"
 
-#include <Eigen/Eigenvalues>
-#include <map>
 #include <opencv2/core.hpp>
 #include <optional>
 
@@ -22,10 +20,10 @@ bool on(const cv::Mat& s, int u, int v) {
 
 // T = sum N N^T over the cut-aware window: 6 channels xx xy xz yy yz zz. The column
 // pass runs on transposed data (see window_sum.hpp); the result stays transposed.
-cv::Mat tensor_sums_transposed(const cv::Mat& normals, const PoiGraph& g, int n) {
+cv::Mat tensor_sums_transposed(const cv::Mat& normals, const PoiGraph& g, int n, cv::Mat& poiT) {
   const int w = g.width(), h = g.height();
   constexpr int kC = 6;
-  cv::Mat hs(h, w, CV_32FC(kC), cv::Scalar::all(0));
+  cv::Mat hs(h, w, CV_32FC(kC));
   cv::Mat down(h, w, CV_8UC1), poi(h, w, CV_8UC1);
   LinePrefix pre(w, kC);
   for (int v = 0; v < h; ++v) {
@@ -39,17 +37,18 @@ cv::Mat tensor_sums_transposed(const cv::Mat& normals, const PoiGraph& g, int n)
       down.at<uint8_t>(v, u) = g.joined(v * w + u, 2);
     }
     float* out = hs.ptr<float>(v);
+    std::fill(out, out + static_cast<size_t>(w) * kC, 0.0f);  // the column pass sums every cell
     for_each_window_run(
         w, n, [&](int u) { return g.joined(v * w + u, 0); }, [&](int u) { return g.in_poi(v * w + u); },
         [&](int u, int lo, int hi) {
           for (int c = 0; c < kC; ++c) out[static_cast<size_t>(u) * kC + c] = static_cast<float>(pre.sum(lo, hi, c));
         });
   }
-  cv::Mat hsT, downT, poiT;
+  cv::Mat hsT, downT;
   cv::transpose(hs, hsT);
   cv::transpose(down, downT);
   cv::transpose(poi, poiT);
-  cv::Mat T(w, h, CV_32FC(kC), cv::Scalar::all(0));
+  cv::Mat T(w, h, CV_32FC(kC));  // read only at POI cells
   LinePrefix col(h, kC);
   for (int u = 0; u < w; ++u) {
     const float* in = hsT.ptr<float>(u);
@@ -77,32 +76,46 @@ cv::Mat tensor_sums_transposed(const cv::Mat& normals, const PoiGraph& g, int n)
 // fitted: nearer ones bend into the rounded-off junction. Measured on BOX: fitting
 // 4-20 px leaves the corners 2-3.6 px off, 8-40 px puts both on their true pixel.
 constexpr int kBranchNear = 8, kBranchFar = 40;
+// Breadth-first search state along the skeleton, reused across junctions (stamped).
+struct BranchWalk {
+  std::vector<int> stamp, dist, branch;
+  int now = 0;
+  explicit BranchWalk(size_t cells) : stamp(cells, 0), dist(cells), branch(cells) {}
+};
+
 std::optional<cv::Point> branch_meeting_point(const cv::Mat& skel, const std::vector<cv::Point>& cluster, int max_move,
-                                              const cv::Mat& allowed) {
+                                              const cv::Mat& allowed, BranchWalk& walk) {
   const cv::Point start = cluster.front();
   if (max_move <= 0) return start;
   const int w = skel.cols, h = skel.rows;
   // Breadth-first from the cluster along the skeleton, labelling pixels by branch.
-  std::map<int, int> dist, branch;
+  ++walk.now;
   std::vector<cv::Point> queue(cluster.begin(), cluster.end());
-  for (const cv::Point p : cluster) dist[p.y * w + p.x] = 0, branch[p.y * w + p.x] = -1;
+  for (const cv::Point p : cluster) {
+    const auto k = static_cast<size_t>(p.y * w + p.x);
+    walk.stamp[k] = walk.now, walk.dist[k] = 0, walk.branch[k] = -1;
+  }
   int branches_found = 0;
+  std::vector<std::vector<cv::Point2d>> pts;
   for (size_t qi = 0; qi < queue.size(); ++qi) {
     const cv::Point p = queue[qi];
-    const int dp = dist[p.y * w + p.x];
+    const auto kp = static_cast<size_t>(p.y * w + p.x);
+    const int dp = walk.dist[kp];
     if (dp >= kBranchFar) continue;
     for (int i = 0; i < 8; ++i) {
       const cv::Point q(p.x + kCu[i], p.y + kCv[i]);
-      if (!on(skel, q.x, q.y) || dist.count(q.y * w + q.x)) continue;
-      dist[q.y * w + q.x] = dp + 1;
-      const int b = branch[p.y * w + p.x];
-      branch[q.y * w + q.x] = b >= 0 ? b : branches_found++;
+      if (!on(skel, q.x, q.y)) continue;
+      const auto kq = static_cast<size_t>(q.y * w + q.x);
+      if (walk.stamp[kq] == walk.now) continue;
+      walk.stamp[kq] = walk.now;
+      walk.dist[kq] = dp + 1;
+      const int b = walk.branch[kp] >= 0 ? walk.branch[kp] : branches_found++;
+      walk.branch[kq] = b;
+      if (static_cast<size_t>(b) >= pts.size()) pts.resize(static_cast<size_t>(b) + 1);
+      if (dp + 1 >= kBranchNear) pts[static_cast<size_t>(b)].emplace_back(q.x, q.y);
       queue.push_back(q);
     }
   }
-  std::vector<std::vector<cv::Point2d>> pts(static_cast<size_t>(branches_found));
-  for (const auto& [key, d] : dist)
-    if (d >= kBranchNear && branch[key] >= 0) pts[static_cast<size_t>(branch[key])].emplace_back(key % w, key / w);
   // Sum over lines of (I - n n^T) x = sum (I - n n^T) p, n the line's direction.
   cv::Matx22d A(0, 0, 0, 0);
   cv::Vec2d b(0, 0);
@@ -135,6 +148,29 @@ std::optional<cv::Point> branch_meeting_point(const cv::Mat& skel, const std::ve
 }
 
 }  // namespace
+
+cv::Vec3d tensor_eigenvalues(double xx, double xy, double xz, double yy, double yz, double zz) {
+  // det(l I - T) = l^3 - c2 l^2 + c1 l - c0.
+  const double c2 = xx + yy + zz;
+  const double c1 = xx * yy + xx * zz + yy * zz - xy * xy - xz * xz - yz * yz;
+  const double c0 = xx * (yy * zz - yz * yz) - xy * (xy * zz - yz * xz) + xz * (xy * yz - yy * xz);
+  if (c2 <= 0) return {0, 0, 0};
+  double l = c2;
+  for (int i = 0; i < 50; ++i) {
+    const double p = ((l - c2) * l + c1) * l - c0;
+    const double dp = (3 * l - 2 * c2) * l + c1;
+    if (dp <= 0) break;
+    const double step = p / dp;
+    l -= step;
+    if (std::abs(step) <= 1e-9 * c2) break;  // stored as float: far below its precision
+  }
+  // The other two: l^2 - (c2 - l1) l + c0 / l1.
+  const double b = c2 - l, q = l > 0 ? c0 / l : 0;
+  const double disc = std::sqrt(std::max(0.0, b * b - 4 * q));
+  const double l2 = std::max(0.0, 0.5 * (b + disc));
+  const double l3 = std::max(0.0, std::min(l2, 0.5 * (b - disc)));
+  return {l, l2, l3};
+}
 
 int branches(const cv::Mat& s, int u, int v) {
   int transitions = 0;
@@ -196,23 +232,23 @@ Classification classify_pixels(const cv::Mat& normals, const PoiGraph& g, const 
   CV_CheckEQ(normals.cols, g.width(), "");
   CV_CheckEQ(normals.rows, g.height(), "");
   const int w = g.width(), h = g.height();
-  const cv::Mat T = tensor_sums_transposed(normals, g, o.window);
+  cv::Mat poiT;
+  const cv::Mat T = tensor_sums_transposed(normals, g, o.window, poiT);
   Classification c;
   // Eigenvalues in the transposed layout, then back.
-  cv::Mat eigenT(w, h, CV_32FC3, cv::Scalar::all(0));
-  cv::Mat hcT = cv::Mat::zeros(w, h, CV_8UC1);
+  cv::Mat eigenT(w, h, CV_32FC3);
+  cv::Mat hcT(w, h, CV_8UC1);
   for (int u = 0; u < w; ++u) {
     const float* t = T.ptr<float>(u);
+    const uint8_t* in = poiT.ptr<uint8_t>(u);
     auto* e = eigenT.ptr<cv::Vec3f>(u);
     auto* hc = hcT.ptr<uint8_t>(u);
     for (int v = 0; v < h; ++v, t += 6) {
-      if (!g.in_poi(v * w + u)) continue;
-      Eigen::Matrix3d m;
-      m << t[0], t[1], t[2], t[1], t[3], t[4], t[2], t[4], t[5];
-      Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es;
-      es.computeDirect(m, Eigen::EigenvaluesOnly);
-      const Eigen::Vector3d l = es.eigenvalues();  // increasing
-      const double l1 = l[2], l2 = std::max(0.0, l[1]), l3 = std::max(0.0, l[0]);
+      e[v] = cv::Vec3f(0, 0, 0);
+      hc[v] = 0;
+      if (!in[v]) continue;
+      const cv::Vec3d l = tensor_eigenvalues(t[0], t[1], t[2], t[3], t[4], t[5]);
+      const double l1 = l[0], l2 = l[1], l3 = l[2];
       e[v] = cv::Vec3f(static_cast<float>(l1), static_cast<float>(l2), static_cast<float>(l3));
       if (l1 > 0 && (l2 + l3) / l1 >= o.threshold) hc[v] = 255;
     }
@@ -232,16 +268,17 @@ Classification classify_pixels(const cv::Mat& normals, const PoiGraph& g, const 
   // Each cluster of junction pixels (within 2 px) becomes one corner, where its
   // branches meet.
   std::vector<char> done(junctions.size(), 0);
+  BranchWalk walk(static_cast<size_t>(w) * static_cast<size_t>(h));
   for (size_t i = 0; i < junctions.size(); ++i) {
     if (done[i]) continue;
     std::vector<cv::Point> cluster;
-    for (size_t j = i; j < junctions.size(); ++j)
+    for (size_t j = i; j < junctions.size() && junctions[j].y <= junctions[i].y + 2; ++j)  // raster order
       if (!done[j] && std::abs(junctions[j].x - junctions[i].x) <= 2 &&
           std::abs(junctions[j].y - junctions[i].y) <= 2) {
         done[j] = 1;
         cluster.push_back(junctions[j]);
       }
-    if (const auto corner = branch_meeting_point(c.skeleton, cluster, o.corner_search, c.high_curvature))
+    if (const auto corner = branch_meeting_point(c.skeleton, cluster, o.corner_search, c.high_curvature, walk))
       c.classes.at<uint8_t>(*corner) = static_cast<uint8_t>(PixelClass::Corner);
   }
   return c;

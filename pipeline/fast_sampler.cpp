@@ -174,65 +174,81 @@ std::vector<char> eliminate(const std::vector<int>& samples, std::vector<std::ve
   return removed;
 }
 
-// Farthest-point order of the given nodes on the graph: each next node is the one
-// farthest (geodesically) from those before it.
-std::vector<int> farthest_point_order(const SamplingGraph& g, const std::vector<int>& nodes) {
-  if (nodes.size() < 3) return nodes;
-  const size_t cells = g.size();
-  std::vector<float> dist(cells, kInf);
-  std::vector<int> which(cells, -1);
-  for (size_t i = 0; i < nodes.size(); ++i) which[static_cast<size_t>(nodes[i])] = static_cast<int>(i);
-  std::vector<char> taken(nodes.size(), 0);
-  std::vector<std::pair<float, int>> cand;  // lazy max-heap over candidate samples
-  std::vector<std::pair<float, int>> heap;
+// Farthest-point order of the samples, in 3D: each next sample is the one farthest
+// (straight-line) from those before it. The straight line is a lower bound of the
+// geodesic, so each prefix keeps at least that spacing on the surface; the coarse
+// graph's geodesics would not do (where they overestimate, a close sample looks far).
+// After choosing q, only samples nearer to q than the current largest distance can
+// change, found with a grid of cells of the final spacing.
+std::vector<int> farthest_point_order(const Surface& surface, const SamplingGraph& g, const std::vector<int>& nodes) {
+  const size_t m = nodes.size();
+  if (m < 3) return nodes;
+  const int W = surface.poi.cols;
+  std::vector<cv::Vec3f> p(m);
+  cv::Vec3f lo(INFINITY, INFINITY, INFINITY), hi(-INFINITY, -INFINITY, -INFINITY);
+  for (size_t i = 0; i < m; ++i) {
+    const int px = g.pixel(nodes[i]);
+    p[i] = surface.points.at<cv::Vec3f>(px / W, px % W);
+    for (int c = 0; c < 3; ++c) lo[c] = std::min(lo[c], p[i][c]), hi[c] = std::max(hi[c], p[i][c]);
+  }
+  // Cells of about the final spacing: the box's volume would give m^(1/3) cells a
+  // side; a surface gives about sqrt(m) in its two directions.
+  const float extent = std::max({hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2], 1e-6f});
+  const float cell = extent / std::max(1.0f, std::sqrt(static_cast<float>(m)));
+  auto cell_of = [&](const cv::Vec3f& x, int c) { return static_cast<int>((x[c] - lo[c]) / cell); };
+  const int nx = cell_of(hi, 0) + 1, ny = cell_of(hi, 1) + 1, nz = cell_of(hi, 2) + 1;
+  std::unordered_map<int64_t, std::vector<int>> grid;
+  auto key = [&](int x, int y, int z) { return (static_cast<int64_t>(z) * ny + y) * nx + x; };
+  for (size_t i = 0; i < m; ++i)
+    grid[key(cell_of(p[i], 0), cell_of(p[i], 1), cell_of(p[i], 2))].push_back(static_cast<int>(i));
+  std::vector<float> dist(m, INFINITY);
+  std::vector<char> taken(m, 0);
+  std::vector<std::pair<float, int>> heap;  // lazy max-heap of (distance, sample)
   std::vector<int> order;
-  order.reserve(nodes.size());
-  auto add = [&](size_t i) {
-    taken[i] = 1;
-    order.push_back(nodes[i]);
-    heap.clear();
-    dist[static_cast<size_t>(nodes[i])] = 0;
-    heap.emplace_back(0.0f, nodes[i]);
-    while (!heap.empty()) {
-      std::pop_heap(heap.begin(), heap.end(), std::greater<>{});
-      const auto [d, x] = heap.back();
-      heap.pop_back();
-      if (d > dist[static_cast<size_t>(x)]) continue;
-      const int j = which[static_cast<size_t>(x)];
-      if (j >= 0 && !taken[static_cast<size_t>(j)]) {
-        cand.emplace_back(d, j);
-        std::push_heap(cand.begin(), cand.end());
-      }
-      g.for_each_neighbour(x, [&](int q, float l) {
-        const float nd = d + l;
-        if (nd < dist[static_cast<size_t>(q)]) {
-          dist[static_cast<size_t>(q)] = nd;
-          heap.emplace_back(nd, q);
-          std::push_heap(heap.begin(), heap.end(), std::greater<>{});
-        }
-      });
+  order.reserve(m);
+  auto update = [&](size_t i, const cv::Vec3f& q) {
+    if (taken[i]) return;
+    const cv::Vec3f d = p[i] - q;
+    const float dd = std::sqrt(d.dot(d));
+    if (dd < dist[i]) {
+      dist[i] = dd;
+      heap.emplace_back(dd, static_cast<int>(i));
+      std::push_heap(heap.begin(), heap.end());
     }
   };
-  add(0);  // the first sample of the set (features come first)
-  while (order.size() < nodes.size()) {
-    size_t next = SIZE_MAX;
-    while (!cand.empty()) {
-      std::pop_heap(cand.begin(), cand.end());
-      const auto [d, j] = cand.back();
-      cand.pop_back();
-      if (!taken[static_cast<size_t>(j)] && d == dist[static_cast<size_t>(nodes[static_cast<size_t>(j)])]) {
-        next = static_cast<size_t>(j);
+  size_t next = 0;  // features come first: start from the first sample
+  float radius = INFINITY;
+  for (;;) {
+    taken[next] = 1;
+    order.push_back(nodes[next]);
+    if (order.size() == m) break;
+    const cv::Vec3f q = p[next];
+    const int reach = std::isfinite(radius) ? static_cast<int>(radius / cell) + 1 : INT32_MAX;
+    if (reach > 8) {
+      for (size_t i = 0; i < m; ++i) update(i, q);
+    } else {
+      const int cx = cell_of(q, 0), cy = cell_of(q, 1), cz = cell_of(q, 2);
+      for (int z = std::max(0, cz - reach); z <= std::min(nz - 1, cz + reach); ++z)
+        for (int y = std::max(0, cy - reach); y <= std::min(ny - 1, cy + reach); ++y)
+          for (int x = std::max(0, cx - reach); x <= std::min(nx - 1, cx + reach); ++x) {
+            const auto it = grid.find(key(x, y, z));
+            if (it != grid.end())
+              for (int i : it->second) update(static_cast<size_t>(i), q);
+          }
+    }
+    // The farthest untaken sample; stale heap entries are skipped.
+    next = SIZE_MAX;
+    while (!heap.empty()) {
+      std::pop_heap(heap.begin(), heap.end());
+      const auto [d, i] = heap.back();
+      heap.pop_back();
+      if (!taken[static_cast<size_t>(i)] && d == dist[static_cast<size_t>(i)]) {
+        next = static_cast<size_t>(i);
+        radius = d;
         break;
       }
     }
-    if (next == SIZE_MAX)  // unreachable from every sample so far: another component
-      for (size_t i = 0; i < nodes.size(); ++i)
-        if (!taken[i] && std::isinf(dist[static_cast<size_t>(nodes[i])])) {
-          next = i;
-          break;
-        }
     if (next == SIZE_MAX) break;
-    add(next);
   }
   return order;
 }
@@ -338,7 +354,7 @@ FastResult fast_sample(const Surface& surface, const SamplingGraph& g, const std
   r.pass_ms = std::chrono::duration<double, std::milli>(t_pass - t_start).count();
   r.check_ms = std::chrono::duration<double, std::milli>(t_fine - t_pass).count();
   r.eliminate_ms = std::chrono::duration<double, std::milli>(t_elim - t_fine).count();
-  if (progressive) r.nodes = farthest_point_order(g, r.nodes);
+  if (progressive) r.nodes = farthest_point_order(surface, g, r.nodes);
   return r;
 }
 

@@ -18,8 +18,8 @@
 // 3. The surplus is eliminated, most crowded smooth samples first (weighted sample
 //    elimination, Yuksel 2015, over the recorded neighbour pairs), down to exactly N.
 //    If the pass fell short, the scale is corrected and the pass repeated.
-// 4. With `progressive`, the N samples are reordered farthest-point first, so that
-//    every prefix is itself well spread.
+// 4. With `progressive`, the N samples are reordered farthest-point first (in 3D, a
+//    lower bound of the geodesic), so that every prefix is itself well spread.
 #include <cstdint>
 #include <vector>
 

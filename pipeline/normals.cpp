@@ -21,7 +21,7 @@ Normals estimate_normals(const cv::Mat& disparity, const PoiGraph& g, const cv::
   // Row pass: per pixel, sums over its row run of 1, x, x^2, d, x d (x = u' - u); a
   // sixth channel pads the element to 24 bytes, which cv::transpose handles.
   constexpr int kH = 6;
-  cv::Mat hs(h, w, CV_32FC(kH), cv::Scalar::all(0));
+  cv::Mat hs(h, w, CV_32FC(kH));
   cv::Mat down(h, w, CV_8UC1), poi(h, w, CV_8UC1);
   LinePrefix pre(w, 5);
   for (int v = 0; v < h; ++v) {
@@ -36,6 +36,7 @@ Normals estimate_normals(const cv::Mat& disparity, const PoiGraph& g, const cv::
       pre.set(u, x);
     }
     float* out = hs.ptr<float>(v);
+    std::fill(out, out + static_cast<size_t>(w) * kH, 0.0f);  // the column pass sums every cell
     for_each_window_run(
         w, n, [&](int u) { return g.joined(v * w + u, 0); }, [&](int u) { return g.in_poi(v * w + u); },
         [&](int u, int lo, int hi) {
@@ -57,7 +58,7 @@ Normals estimate_normals(const cv::Mat& disparity, const PoiGraph& g, const cv::
   // Column pass on the transposed sums (row u of hsT is column u): sums of the row sums
   // with y = v' - v moments, then the 3x3 solve. Output: normal x y z and the fitted
   // disparity, transposed.
-  cv::Mat outT(w, h, CV_32FC4, cv::Scalar::all(0));
+  cv::Mat outT(w, h, CV_32FC4);  // read only at POI cells
   size_t degenerate = 0;
   LinePrefix col(h, 9);
   for (int u = 0; u < w; ++u) {

@@ -39,11 +39,13 @@ Sample make_sample(const Surface& s, int u, int v, float radius_m) {
 
 int fast_level(size_t poi_pixels, uint64_t budget) {
   if (budget == 0) return 1;
-  // 3 x 3 blocks once samples are four blocks apart: their geodesics stay within 5 % of
-  // the full graph's for 90 % of pairs (2 x 2 blocks, whose representatives cannot be
-  // central, and 5 x 5 blocks do worse: pipeline/README.md).
+  // 3 x 3 blocks while samples are two blocks apart or more: their geodesics stay
+  // within 5 % of the full graph's for over 90 % of pairs (2 x 2 blocks, whose
+  // representatives cannot be central, and 5 x 5 blocks do worse: pipeline/README.md),
+  // and the full-resolution check removes what conflicts. Measured on Aloe at N = 20k
+  // (6.5 px apart): rho 0.733 against 0.755 at full resolution, in a quarter of the time.
   const double spacing = std::sqrt(static_cast<double>(poi_pixels) / static_cast<double>(budget));
-  return spacing >= 12.0 ? 3 : 1;
+  return spacing >= 6.0 ? 3 : 1;
 }
 
 std::vector<int> dart_order(const cv::Mat& poi, const cv::Mat& classes, bool uniform, uint64_t rng_seed) {

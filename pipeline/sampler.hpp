@@ -36,7 +36,7 @@ struct SamplerOptions {
 };
 
 // fast: the block size used for a budget over a POI of `poi_pixels`: 3 when the
-// expected sample spacing spans four blocks or more, else 1 (full resolution).
+// expected sample spacing spans two blocks or more, else 1 (full resolution).
 int fast_level(size_t poi_pixels, uint64_t budget);
 
 // Darts in throwing order: corners, then sharp, then smooth pixels, each class shuffled

@@ -7,12 +7,9 @@
 namespace stipple::pipeline {
 namespace {
 
-// Neighbour code bits: p2 (N) = 1, p3 (NE) = 2, p4 (E) = 4, p5 (SE) = 8, p6 (S) = 16,
-// p7 (SW) = 32, p8 (W) = 64, p9 (NW) = 128 — Zhang & Suen's clockwise order from north.
-constexpr int kDu[8] = {0, 1, 1, 1, 0, -1, -1, -1};
-constexpr int kDv[8] = {-1, -1, 0, 1, 1, 1, 0, -1};
-
-// removable[iter][code]: the pixel goes in sub-iteration `iter` (0 or 1).
+// removable[iter][code]: the pixel goes in sub-iteration `iter` (0 or 1). Neighbour
+// code bits: p2 (N) = 1, p3 (NE) = 2, p4 (E) = 4, p5 (SE) = 8, p6 (S) = 16, p7 (SW) = 32,
+// p8 (W) = 64, p9 (NW) = 128 — Zhang & Suen's clockwise order from north.
 std::array<std::array<uint8_t, 256>, 2> removable_table() {
   std::array<std::array<uint8_t, 256>, 2> t{};
   for (int code = 0; code < 256; ++code) {
@@ -39,42 +36,51 @@ cv::Mat zhang_suen_thinning(const cv::Mat& mask) {
   CV_CheckTypeEQ(mask.type(), CV_8UC1, "thinning takes an 8-bit mask");
   static const auto kRemovable = removable_table();
   const int w = mask.cols, h = mask.rows;
-  cv::Mat img = (mask != 0) / 255;  // 0 / 1
+  cv::Mat img = (mask != 0) / 255;  // 0 / 1, continuous
   if (w < 3 || h < 3) return img * 255;
-  auto code_of = [&](int u, int v) {
-    int code = 0;
-    for (int i = 0; i < 8; ++i) code |= img.at<uint8_t>(v + kDv[i], u + kDu[i]) << i;
-    return code;
+  uint8_t* px = img.ptr<uint8_t>(0);
+  // Neighbour offsets in code order (p2 ... p9).
+  const int off[8] = {-w, -w + 1, 1, w + 1, w, w - 1, -1, -w - 1};
+  auto code_of = [&](int p) {
+    const uint8_t* b = px + p;
+    return b[off[0]] | b[off[1]] << 1 | b[off[2]] << 2 | b[off[3]] << 3 | b[off[4]] << 4 | b[off[5]] << 5 |
+           b[off[6]] << 6 | b[off[7]] << 7;
+  };
+  auto interior = [&](int p) {
+    const int u = p % w, v = p / w;
+    return u >= 1 && v >= 1 && u + 1 < w && v + 1 < h;
   };
   // Candidates: interior foreground pixels with a background neighbour (only those can
   // be removed: removal needs at most six foreground neighbours).
-  std::vector<cv::Point> candidates, removed, next;
-  cv::Mat queued = cv::Mat::zeros(h, w, CV_8UC1);
+  std::vector<int> candidates, removed, next;
+  std::vector<uint8_t> queued(static_cast<size_t>(w) * h, 0);
   for (int v = 1; v + 1 < h; ++v)
-    for (int u = 1; u + 1 < w; ++u)
-      if (img.at<uint8_t>(v, u) && code_of(u, v) != 255) {
-        candidates.emplace_back(u, v);
-        queued.at<uint8_t>(v, u) = 1;
+    for (int u = 1; u + 1 < w; ++u) {
+      const int p = v * w + u;
+      if (px[p] && code_of(p) != 255) {
+        candidates.push_back(p);
+        queued[static_cast<size_t>(p)] = 1;
       }
+    }
   size_t removed_in_pair = 0;
   for (int iter = 0;; iter ^= 1) {
     removed.clear();
-    for (const cv::Point c : candidates)
-      if (kRemovable[static_cast<size_t>(iter)][static_cast<size_t>(code_of(c.x, c.y))]) removed.push_back(c);
-    for (const cv::Point c : removed) img.at<uint8_t>(c) = 0;
+    const auto& table = kRemovable[static_cast<size_t>(iter)];
+    for (const int p : candidates)
+      if (table[static_cast<size_t>(code_of(p))]) removed.push_back(p);
+    for (const int p : removed) px[p] = 0;
     // Next candidates: those that stay, and the foreground neighbours of what went.
     next.clear();
-    for (const cv::Point c : candidates)
-      if (img.at<uint8_t>(c))
-        next.push_back(c);
+    for (const int p : candidates)
+      if (px[p])
+        next.push_back(p);
       else
-        queued.at<uint8_t>(c) = 0;
-    for (const cv::Point c : removed)
-      for (int i = 0; i < 8; ++i) {
-        const cv::Point q(c.x + kDu[i], c.y + kDv[i]);
-        if (q.x < 1 || q.y < 1 || q.x + 1 >= w || q.y + 1 >= h) continue;
-        if (img.at<uint8_t>(q) && !queued.at<uint8_t>(q)) {
-          queued.at<uint8_t>(q) = 1;
+        queued[static_cast<size_t>(p)] = 0;
+    for (const int p : removed)
+      for (const int o : off) {
+        const int q = p + o;
+        if (px[q] && !queued[static_cast<size_t>(q)] && interior(q)) {
+          queued[static_cast<size_t>(q)] = 1;
           next.push_back(q);
         }
       }

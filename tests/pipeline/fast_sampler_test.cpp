@@ -17,6 +17,7 @@
 #include "pipeline/sampling_graph.hpp"
 #include "tests/pipeline/middlebury.hpp"
 #include "tests/support/test_support.hpp"
+#include "tools/synth.hpp"
 
 namespace stipple::pipeline {
 namespace {
@@ -136,6 +137,27 @@ TEST_P(FastScene, MultiResolutionGeodesicsWithinFivePercent) {
 
 INSTANTIATE_TEST_SUITE_P(AllScenes, FastScene, ::testing::ValuesIn(test::middlebury_scenes()),
                          [](const auto& param_info) { return param_info.param; });
+
+// The synthetic scenes too: exactly N with and without features.
+TEST(FastSampler, ExactlyNOnSyntheticScenes) {
+  for (const auto scene : {tools::SynthScene::Box, tools::SynthScene::Pipe, tools::SynthScene::Wall}) {
+    tools::SynthOptions so;
+    so.scene = scene;
+    so.camera = tools::SynthCamera::with_size(640, 480);
+    const tools::SynthRenderer r(so);
+    FramePair pair;
+    pair.left.image = r.render(Side::Left, 0);
+    pair.right.image = r.render(Side::Right, 0);
+    PipelineOptions po;
+    po.match.num_disparities = r.num_disparities();
+    const Surface s = Pipeline(r.calibration(), po).surface(pair);
+    for (uint64_t n : {500, 2500})
+      for (bool uniform : {false, true}) {
+        const SampleCloud c = sample_surface(s, fast(n, uniform), 3);
+        EXPECT_EQ(c.samples.size(), n) << tools::to_string(scene) << " N=" << n << (uniform ? " uniform" : "");
+      }
+  }
+}
 
 TEST(FastSampler, SameSeedSameOutputOtherSeedOther) {
   const Surface& s = surface_of("Teddy");

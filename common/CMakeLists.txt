@@ -12,9 +12,10 @@ add_library(stipple::common ALIAS stipple_common)
 target_link_libraries(stipple_common PUBLIC stipple::types nlohmann_json::nlohmann_json spdlog::spdlog)
 stipple_set_warnings(stipple_common)
 
-add_library(stipple_wire STATIC wire/samples_message.cpp)
+add_library(stipple_wire STATIC wire/samples_message.cpp wire/status_message.cpp wire/calibration_message.cpp
+  wire/curve_keys.cpp)
 add_library(stipple::wire ALIAS stipple_wire)
-target_link_libraries(stipple_wire PUBLIC stipple::types PRIVATE nlohmann_json::nlohmann_json)
+target_link_libraries(stipple_wire PUBLIC stipple::types PRIVATE stipple::common nlohmann_json::nlohmann_json)
 stipple_set_warnings(stipple_wire)
 
 configure_file(version.hpp.in ${CMAKE_BINARY_DIR}/generated/common/version.hpp @ONLY)

@@ -30,13 +30,29 @@ void read_replay(ObjectReader r, drivers::ReplayOptions& o, const fs::path& base
   r.finish();
 }
 
-drivers::SyncOptions read_sync(ObjectReader r) {
+// `driver_rate`: the driver's frame rate (Hz, 0 unknown), the default of sync.frame_rate.
+drivers::SyncOptions read_sync(ObjectReader r, double driver_rate) {
   drivers::SyncOptions o;
-  o.by = r.optional_choice("by", "timestamp", {"frame_id", "timestamp"}) == "frame_id" ? drivers::PairBy::FrameId
-                                                                                       : drivers::PairBy::Timestamp;
-  o.tolerance_ns = static_cast<int64_t>(
-      r.optional_in<double>("tolerance_ms", static_cast<double>(o.tolerance_ns) / 1e6, 0.0, 1e4) * 1e6);
+  const std::string by = r.optional_choice("by", "timestamp", {"frame_id", "timestamp", "capture_id"});
+  o.by = by == "frame_id"     ? drivers::PairBy::FrameId
+         : by == "capture_id" ? drivers::PairBy::CaptureId
+                              : drivers::PairBy::Timestamp;
+  const double rate = r.optional_in<double>("frame_rate", driver_rate, 0.0, 1000.0);
+  if (rate > 0) o.frame_period_ns = static_cast<int64_t>(1e9 / rate);
+  // Half a period: the widest tolerance that cannot reach a neighbouring capture.
+  const double tolerance_ms = rate > 0 ? 500.0 / rate : static_cast<double>(o.tolerance_ns) / 1e6;
+  o.tolerance_ns = static_cast<int64_t>(r.optional_in<double>("tolerance_ms", tolerance_ms, 0.0, 1e4) * 1e6);
+  // A configured offset is kept; without one it is learned from the first frames.
+  o.learn_id_offset = !r.has("right_id_offset");
   o.right_id_offset = r.optional<int64_t>("right_id_offset", o.right_id_offset);
+  const std::string wrap = r.optional_choice("id_wrap", "none", {"none", "gige16", "u16", "u32"});
+  o.id_wrap = wrap == "gige16" ? drivers::IdWrap::GigE16
+              : wrap == "u16"  ? drivers::IdWrap::U16
+              : wrap == "u32"  ? drivers::IdWrap::U32
+                               : drivers::IdWrap::None;
+  o.estimate_clock_offset = r.optional<bool>("estimate_clock_offset", o.estimate_clock_offset);
+  o.offset_window = r.optional_in<size_t>("offset_window", o.offset_window, 1, 1024);
+  o.reorder_window = r.optional_in<int>("reorder_window", o.reorder_window, 0, 64);
   o.max_pending = r.optional_in<size_t>("max_pending", o.max_pending, 1, 1024);
   r.finish();
   return o;
@@ -87,12 +103,49 @@ void read_sampler(ObjectReader r, pipeline::SamplerOptions& o) {
   r.finish();
 }
 
-void read_publish(ObjectReader r, PublishOptions& o) {
+void check_endpoint(ObjectReader& r, const std::string& endpoint) {
+  if (!endpoint.starts_with("tcp://") && !endpoint.starts_with("ipc://") && !endpoint.starts_with("inproc://"))
+    r.fail("endpoint", "must be tcp://HOST:PORT, ipc://PATH or inproc://NAME, got \"" + endpoint + "\"");
+}
+
+void read_curve(ObjectReader r, CurveOptions& o, const fs::path& base) {
+  o.secret_key = resolve(base, r.required<std::string>("secret_key"));
+  o.authorized_keys = resolve(base, r.required<std::string>("authorized_keys"));
+  r.finish();
+}
+
+void read_publish(ObjectReader r, PublishOptions& o, const fs::path& base) {
   o.endpoint = r.optional<std::string>("endpoint", o.endpoint);
-  if (!o.endpoint.starts_with("tcp://") && !o.endpoint.starts_with("ipc://") && !o.endpoint.starts_with("inproc://"))
-    r.fail("endpoint", "must be tcp://HOST:PORT, ipc://PATH or inproc://NAME, got \"" + o.endpoint + "\"");
+  check_endpoint(r, o.endpoint);
   o.send_hwm = r.optional_in<int>("send_hwm", o.send_hwm, 1, 100000);
   o.linger_ms = r.optional_in<int>("linger_ms", o.linger_ms, 0, 60000);
+  o.allow_remote = r.optional<bool>("allow_remote", o.allow_remote);
+  if (r.has("curve")) read_curve(r.object("curve"), o.curve, base);
+  r.finish();
+}
+
+void read_control(ObjectReader r, ControlOptions& o, const fs::path& base) {
+  o.endpoint = r.optional<std::string>("endpoint", o.endpoint);
+  if (!o.endpoint.empty() && o.endpoint != "off") check_endpoint(r, o.endpoint);
+  o.allow_remote = r.optional<bool>("allow_remote", o.allow_remote);
+  if (r.has("curve")) read_curve(r.object("curve"), o.curve, base);
+  r.finish();
+}
+
+void read_status(ObjectReader r, StatusOptions& o) {
+  o.interval_ms = r.optional_in<int>("interval_ms", o.interval_ms, 100, 60'000);
+  o.stall_timeout_ms = r.optional_in<int>("stall_timeout_ms", o.stall_timeout_ms, 100, 3'600'000);
+  r.finish();
+}
+
+void read_runner(ObjectReader r, Config& c) {
+  pipeline::StreamingRunnerOptions& o = c.runner;
+  o.queue_depth = r.optional_in<size_t>("queue_depth", o.queue_depth, 1, 64);
+  const std::string bp = r.optional_choice("backpressure", "auto", {"auto", "drop_oldest", "block"});
+  if (bp != "auto") c.backpressure = bp == "block" ? pipeline::Backpressure::Block : pipeline::Backpressure::DropOldest;
+  o.surface_workers = r.optional_in<int>("surface_workers", o.surface_workers, 0, 16);
+  o.surface_queue_depth = r.optional_in<size_t>("surface_queue_depth", o.surface_queue_depth, 1, 64);
+  o.cloud_queue_depth = r.optional_in<size_t>("cloud_queue_depth", o.cloud_queue_depth, 1, 64);
   r.finish();
 }
 
@@ -157,6 +210,82 @@ void read_aravis(ObjectReader r, drivers::AravisRigOptions& o) {
   r.finish();
 }
 
+// The "left" / "right" (or, side by side, "camera") device of driver "v4l2".
+void read_v4l2_camera(ObjectReader r, drivers::V4l2CameraOptions& o) {
+  o.device = r.optional<std::string>("device", "");
+  o.bus_info = r.optional<std::string>("bus_info", "");
+  if (o.device.empty() && o.bus_info.empty())
+    r.fail("", "give \"device\" (a /dev/video* node), \"bus_info\" (as `stipple cameras` shows it), or both");
+  if (!o.device.empty() && !o.device.starts_with("/"))
+    r.fail("device", "must be an absolute device path such as /dev/video0, got \"" + o.device + "\"");
+  r.finish();
+}
+
+void read_v4l2(ObjectReader r, drivers::V4l2RigOptions& o) {
+  const std::string split = r.optional_choice("split", "none", {"none", "side_by_side"});
+  o.split = split == "side_by_side" ? drivers::V4l2Split::SideBySide : drivers::V4l2Split::None;
+  if (o.split == drivers::V4l2Split::None) {
+    if (r.has("camera")) r.fail("camera", "only with \"split\": \"side_by_side\" (else give \"left\" and \"right\")");
+    for (int i = 0; i < 2; ++i) {
+      const char* side = i == 0 ? "left" : "right";
+      if (!r.has(side)) r.fail(side, "missing: give the camera's \"device\" or \"bus_info\"");
+      read_v4l2_camera(r.object(side), o.cameras[static_cast<size_t>(i)]);
+    }
+  } else {
+    for (const char* side : {"left", "right"})
+      if (r.has(side))
+        r.fail(side, "with \"split\": \"side_by_side\" one device holds both views: give \"camera\" instead");
+    if (!r.has("camera")) r.fail("camera", "missing: the side-by-side device's \"device\" or \"bus_info\"");
+    read_v4l2_camera(r.object("camera"), o.cameras[0]);
+  }
+  o.pixel_format = r.optional_choice("pixel_format", o.pixel_format, drivers::v4l2_pixel_formats());
+  o.width = r.optional_in<int>("width", o.width, 0, 65535);
+  o.height = r.optional_in<int>("height", o.height, 0, 65535);
+  if ((o.width == 0) != (o.height == 0))
+    r.fail(o.width == 0 ? "width" : "height", "give both width and height, or neither (the calibration's size)");
+  if (o.split == drivers::V4l2Split::SideBySide && o.width % 2 != 0)
+    r.fail("width", "must be even side by side (two views), got " + std::to_string(o.width));
+  o.frame_rate = r.optional_in<double>("frame_rate", o.frame_rate, 0.0, 1000.0);
+  o.buffers = r.optional_in<int>("buffers", o.buffers, 2, 32);
+  o.stall_timeout_ms = r.optional_in<int>("stall_timeout_ms", o.stall_timeout_ms, 100, 600'000);
+  if (o.frame_rate > 0 && o.stall_timeout_ms < 2 * 1000.0 / o.frame_rate)
+    r.fail("stall_timeout_ms", "must be at least two frame periods (" + std::to_string(2 * 1000.0 / o.frame_rate) +
+                                   " ms at frame_rate " + std::to_string(o.frame_rate) + " Hz), got " +
+                                   std::to_string(o.stall_timeout_ms));
+  o.reconnect_initial_ms = r.optional_in<int>("reconnect_initial_ms", o.reconnect_initial_ms, 1, 60'000);
+  o.reconnect_max_ms = r.optional_in<int>("reconnect_max_ms", o.reconnect_max_ms, o.reconnect_initial_ms, 600'000);
+  r.finish();
+}
+
+void read_libcamera(ObjectReader r, drivers::LibcameraRigOptions& o) {
+  for (int i = 0; i < 2; ++i) {
+    const char* side = i == 0 ? "left" : "right";
+    if (!r.has(side)) r.fail(side, "missing: give the camera's libcamera \"id\" (`stipple cameras` lists them)");
+    ObjectReader cam = r.object(side);
+    const std::string id = cam.required<std::string>("id");
+    if (id.empty()) cam.fail("id", "must name a libcamera camera, got \"\"");
+    o.cameras[static_cast<size_t>(i)].id = id;
+    cam.finish();
+  }
+  if (o.cameras[0].id == o.cameras[1].id) r.fail("right", "is the same camera as left (\"" + o.cameras[0].id + "\")");
+  o.role = r.optional_choice("role", "raw", {"raw", "viewfinder"}) == "viewfinder" ? drivers::lc::StreamRole::Viewfinder
+                                                                                   : drivers::lc::StreamRole::Raw;
+  std::vector<std::string> formats = {"auto"};
+  for (const auto& f : drivers::libcamera_pixel_formats()) formats.push_back(f);
+  o.pixel_format = r.optional_choice("pixel_format", o.pixel_format, formats);
+  o.frame_rate = r.optional_in<double>("frame_rate", o.frame_rate, 0.0, 1000.0);
+  o.buffers = r.optional_in<int>("buffers", o.buffers, 1, 32);
+  o.queue_frames = r.optional_in<int>("queue_frames", o.queue_frames, 1, 64);
+  o.stall_timeout_ms = r.optional_in<int>("stall_timeout_ms", o.stall_timeout_ms, 100, 600'000);
+  if (o.frame_rate > 0 && o.stall_timeout_ms < 2 * 1000.0 / o.frame_rate)
+    r.fail("stall_timeout_ms", "must be at least two frame periods (" + std::to_string(2 * 1000.0 / o.frame_rate) +
+                                   " ms at frame_rate " + std::to_string(o.frame_rate) + " Hz), got " +
+                                   std::to_string(o.stall_timeout_ms));
+  o.reconnect_initial_ms = r.optional_in<int>("reconnect_initial_ms", o.reconnect_initial_ms, 1, 60'000);
+  o.reconnect_max_ms = r.optional_in<int>("reconnect_max_ms", o.reconnect_max_ms, o.reconnect_initial_ms, 600'000);
+  r.finish();
+}
+
 }  // namespace
 
 Config parse_config(std::string_view text, const std::string& source, const fs::path& base_dir) {
@@ -187,13 +316,31 @@ Config parse_config(std::string_view text, const std::string& source, const fs::
     for (const char* key : {"cameras", "aravis"})
       if (r.has(key)) r.fail(key, "only valid with \"driver\": \"aravis\"");
   }
+  // Live drivers with their own section: the section and the calibration are required.
+  for (const char* live : {"v4l2", "libcamera"}) {
+    if (c.rig_options.driver != live) {
+      if (r.has(live)) r.fail(live, std::string("only valid with \"driver\": \"") + live + "\"");
+      continue;
+    }
+    if (!r.has(live))
+      r.fail(live, std::string("missing: driver \"") + live + "\" needs {\"left\": {...}, \"right\": {...}, ...}");
+    if (c.rig_options.driver == "v4l2") read_v4l2(r.object(live), c.rig_options.v4l2);
+    if (c.rig_options.driver == "libcamera") read_libcamera(r.object(live), c.rig_options.libcamera);
+    if (!r.has("calibration"))
+      r.fail("calibration", std::string("missing: driver \"") + live + "\" needs the rig's calibration file");
+  }
   if (r.has("calibration")) c.rig_options.calibration = resolve(base_dir, r.required<std::string>("calibration"));
-  if (r.has("sync")) c.rig_options.sync = read_sync(r.object("sync"));
+  if (r.has("sync"))
+    c.rig_options.sync =
+        read_sync(r.object("sync"), c.rig_options.driver == "aravis" ? c.rig_options.aravis.frame_rate : 0.0);
   if (r.has("match")) read_match(r.object("match"), c.pipeline.match);
   if (r.has("geometry")) read_geometry(r.object("geometry"), c.pipeline);
   if (r.has("classify")) read_classify(r.object("classify"), c.pipeline);
   if (r.has("sampler")) read_sampler(r.object("sampler"), c.pipeline.sampler);
-  if (r.has("publish")) read_publish(r.object("publish"), c.publish);
+  if (r.has("publish")) read_publish(r.object("publish"), c.publish, base_dir);
+  if (r.has("control")) read_control(r.object("control"), c.control, base_dir);
+  if (r.has("status")) read_status(r.object("status"), c.status);
+  if (r.has("runner")) read_runner(r.object("runner"), c);
   if (r.has("log")) {
     ObjectReader log = r.object("log");
     c.log_level =
@@ -212,6 +359,12 @@ Config load_config(const fs::path& file) {
   Config c = parse_config(ss.str(), file.string(), file.parent_path());
   c.file = file;
   return c;
+}
+
+pipeline::SamplerOptions read_sampler_keys(const nlohmann::json& object, const std::string& source,
+                                           pipeline::SamplerOptions current) {
+  read_sampler(ObjectReader(object, source), current);
+  return current;
 }
 
 Config replay_config(const fs::path& path) {

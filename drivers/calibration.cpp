@@ -8,6 +8,7 @@
 #include <sstream>
 
 #include "common/types/error.hpp"
+#include "drivers/capture.hpp"
 
 namespace stipple::drivers {
 namespace {
@@ -117,6 +118,12 @@ StereoCalibration from_filestorage(cv::FileStorage& fs, const std::string& sourc
     throw InputError(source + ": T",
                      "baseline " + std::to_string(cv::norm(c.T)) + " m is implausible: T must be in metres");
 
+  // Ours: images already rectified (a recorded Middlebury rig), no remap.
+  if (const cv::FileNode n = fs["prerectified"]; !n.empty()) {
+    if (!n.isInt() || (static_cast<int>(n) != 0 && static_cast<int>(n) != 1))
+      throw InputError(source + ": prerectified", "must be 0 or 1");
+    c.prerectified = static_cast<int>(n) == 1;
+  }
   c.R1 = read_mat(fs, source, "R1", 3, 3, false);
   c.R2 = read_mat(fs, source, "R2", 3, 3, false);
   c.P1 = read_mat(fs, source, "P1", 3, 4, false);
@@ -276,17 +283,24 @@ StereoCalibration load_calibration(const std::filesystem::path& file) {
   return load_opencv_calibration(file);
 }
 
+std::string opencv_calibration_yaml(const StereoCalibration& c, double rms) {
+  cv::FileStorage fs(".yml", cv::FileStorage::WRITE | cv::FileStorage::MEMORY | cv::FileStorage::FORMAT_YAML);
+  fs << "image_width" << c.image_size.width << "image_height" << c.image_size.height;
+  fs << "M1" << c.M1 << "D1" << c.D1 << "M2" << c.M2 << "D2" << c.D2 << "R" << c.R << "T" << c.T;
+  fs << "R1" << c.R1 << "R2" << c.R2 << "P1" << c.P1 << "P2" << c.P2 << "Q" << c.Q;
+  if (c.prerectified) fs << "prerectified" << 1;
+  if (rms >= 0) fs << "rms" << rms;
+  return fs.releaseAndGetString();
+}
+
 void write_opencv_calibration(const std::filesystem::path& file, const StereoCalibration& c, double rms) {
-  const std::filesystem::path tmp = file.string() + ".tmp";
-  {
-    cv::FileStorage fs(tmp.string(), cv::FileStorage::WRITE | cv::FileStorage::FORMAT_YAML);
-    if (!fs.isOpened()) throw InputError(tmp.string(), "cannot write calibration file");
-    fs << "image_width" << c.image_size.width << "image_height" << c.image_size.height;
-    fs << "M1" << c.M1 << "D1" << c.D1 << "M2" << c.M2 << "D2" << c.D2 << "R" << c.R << "T" << c.T;
-    fs << "R1" << c.R1 << "R2" << c.R2 << "P1" << c.P1 << "P2" << c.P2 << "Q" << c.Q;
-    if (rms >= 0) fs << "rms" << rms;
+  std::string text;
+  try {
+    text = opencv_calibration_yaml(c, rms);
+  } catch (const cv::Exception& e) {
+    throw InputError(file.string(), "cannot write calibration: " + e.err);
   }
-  std::filesystem::rename(tmp, file);
+  write_file_atomic(file, text);
 }
 
 }  // namespace stipple::drivers

@@ -3,6 +3,7 @@
 // matrices, units and frames). All loaders throw stipple::InputError naming the file
 // and the field at fault.
 #include <filesystem>
+#include <string>
 #include <string_view>
 
 #include "common/types/calibration.hpp"
@@ -26,8 +27,14 @@ StereoCalibration parse_middlebury_calibration(std::string_view text, const std:
 // Either of the above, chosen by file name (calib.txt is Middlebury).
 StereoCalibration load_calibration(const std::filesystem::path& file);
 
-// Writes M1 D1 M2 D2 R T, the image size and R1 R2 P1 P2 Q (OpenCV YAML).
+// Writes M1 D1 M2 D2 R T, the image size and R1 R2 P1 P2 Q (OpenCV YAML; doubles
+// with 17 significant digits, so loading it back gives the same matrices and id),
+// `rms` when given (the calibration's RMS reprojection error, px), and
+// `prerectified: 1` for images that need no remap (Middlebury). Written to a
+// temporary file, fsync'ed and renamed; throws InputError naming the file.
 void write_opencv_calibration(const std::filesystem::path& file, const StereoCalibration& calib, double rms = -1);
+// The same document as text.
+std::string opencv_calibration_yaml(const StereoCalibration& calib, double rms = -1);
 
 // Fills R1 R2 P1 P2 Q with cv::stereoRectify from the raw matrices, and the id.
 void compute_rectification(StereoCalibration& calib);

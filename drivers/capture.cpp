@@ -10,6 +10,7 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <sstream>
+#include <stdexcept>
 
 #include "common/json/json_reader.hpp"
 #include "common/types/error.hpp"
@@ -35,6 +36,23 @@ CaptureFrame read_frame(json::ObjectReader r) {
   check_relative(r, "image", f.image);
   r.finish();
   return f;
+}
+
+// Makes the directory entries in `dir` (a rename, a new file) durable: without it a
+// power cut after the rename may still lose the entry.
+void sync_directory(const fs::path& dir) {
+  const int fd = ::open(dir.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
+  if (fd < 0) throw InputError(dir.string(), std::string("cannot open directory: ") + std::strerror(errno));
+  const int rc = ::fsync(fd);
+  const int err = errno;
+  ::close(fd);
+  if (rc != 0) throw InputError(dir.string(), std::string("cannot flush directory: ") + std::strerror(err));
+}
+
+}  // namespace
+
+void write_file_atomic(const fs::path& file, std::string_view text) {
+  write_file_atomic(file, text.data(), text.size());
 }
 
 void write_file_atomic(const fs::path& file, const void* data, size_t size) {
@@ -65,9 +83,8 @@ void write_file_atomic(const fs::path& file, const void* data, size_t size) {
     ::unlink(tmp.c_str());
     throw InputError(file.string(), std::string("cannot rename into place: ") + std::strerror(err));
   }
+  sync_directory(file.has_parent_path() ? file.parent_path() : fs::path("."));
 }
-
-}  // namespace
 
 CaptureManifest parse_manifest(std::string_view text, const std::string& source) {
   const nlohmann::json doc = json::parse(text, source);
@@ -235,13 +252,26 @@ CaptureWriter::CaptureWriter(fs::path dir, CaptureManifest header, const StereoC
   fs::create_directories(dir_ / "left", ec);
   if (!ec) fs::create_directories(dir_ / "right", ec);
   if (ec) throw InputError(dir_.string(), "cannot create capture directory: " + ec.message());
+  // The new directories must survive a crash before any file in them is listed.
+  sync_directory(dir_);
+  if (dir_.has_parent_path()) sync_directory(dir_.parent_path());
   manifest_.pairs.clear();
   manifest_.calibration = "calibration.yml";
+  std::string yaml;
   try {
-    write_opencv_calibration(dir_ / manifest_.calibration, calib);
+    yaml = opencv_calibration_yaml(calib);
   } catch (const cv::Exception& e) {
     throw InputError((dir_ / manifest_.calibration).string(), "cannot write calibration: " + e.err);
   }
+  write_file_atomic(dir_ / manifest_.calibration, yaml.data(), yaml.size());
+  write_manifest();
+}
+
+void CaptureWriter::set_frame_format(Clock clock, int left_bit_depth, int right_bit_depth) {
+  if (!manifest_.pairs.empty()) throw std::logic_error("CaptureWriter::set_frame_format after the first pair");
+  manifest_.clock = clock;
+  manifest_.cameras[0].bit_depth = left_bit_depth;
+  manifest_.cameras[1].bit_depth = right_bit_depth;
   write_manifest();
 }
 
@@ -256,6 +286,7 @@ void CaptureWriter::append(const FramePair& pair) {
   p.capture_id = pair.capture_id;
   char name[32];
   std::snprintf(name, sizeof name, "%06llu.png", static_cast<unsigned long long>(p.index));
+  uint64_t bytes = 0;
   for (const Frame* f : {&pair.left, &pair.right}) {
     CaptureFrame& cf = f == &pair.left ? p.left : p.right;
     cf.frame_id = f->frame_id;
@@ -269,7 +300,14 @@ void CaptureWriter::append(const FramePair& pair) {
     } catch (const cv::Exception& e) {
       throw InputError(cf.image, "cannot encode PNG: " + e.err);
     }
-    write_file_atomic(dir_ / cf.image, png.data(), png.size());
+    try {
+      write_file_atomic(dir_ / cf.image, png.data(), png.size());
+    } catch (...) {
+      // The left image of a pair whose right image failed is listed nowhere: remove it.
+      if (f == &pair.right) ::unlink((dir_ / p.left.image).c_str());
+      throw;
+    }
+    bytes += png.size();
   }
   manifest_.pairs.push_back(p);
   try {
@@ -278,6 +316,7 @@ void CaptureWriter::append(const FramePair& pair) {
     manifest_.pairs.pop_back();  // the manifest on disk still lists only complete pairs
     throw;
   }
+  image_bytes_ += bytes;
 }
 
 }  // namespace stipple::drivers

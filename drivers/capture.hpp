@@ -75,24 +75,37 @@ cv::Mat read_capture_image(const std::filesystem::path& file, cv::Size expected)
 // replay driver delivers it. Throws InputError naming the file.
 FramePair read_pair(const Capture& capture, size_t index);
 
-// Writes a capture so that a crash at any moment leaves a valid capture of every
-// complete pair: images are written under temporary names and renamed, then the
-// manifest is rewritten to a temporary file, flushed and renamed over the old one.
+// Writes `file` so that it holds either its old content or all of `data`, also after
+// a crash or power cut: a temporary file, fsync, rename, then fsync of the directory.
+// Throws InputError naming the file (disk full: "write failed: No space left on
+// device"), leaving no temporary file behind.
+void write_file_atomic(const std::filesystem::path& file, const void* data, size_t size);
+void write_file_atomic(const std::filesystem::path& file, std::string_view text);
+
+// Writes a capture so that a crash at any moment (SIGKILL, power cut) leaves a valid
+// capture of every complete pair: each file is written under a temporary name,
+// fsync'ed, renamed into place and its directory fsync'ed; images first, then the
+// manifest listing them (rewritten the same way).
 class CaptureWriter {
  public:
-  // Creates `dir` (which must not exist or be empty) with the calibration and an
-  // empty manifest.
+  // Creates `dir` (which must not exist or be empty) with the calibration (YAML, see
+  // write_opencv_calibration) and an empty manifest.
   CaptureWriter(std::filesystem::path dir, CaptureManifest header, const StereoCalibration& calib);
+  // The clock and bit depths of the frames to come, when the header could not know
+  // them (a recorder sees them in the first pair). Only before the first append.
+  void set_frame_format(Clock clock, int left_bit_depth, int right_bit_depth);
   // Appends one pair (its index is assigned here). Throws InputError on I/O failure
   // (disk full...), leaving the capture as it was before the call.
   void append(const FramePair& pair);
   size_t size() const { return manifest_.pairs.size(); }
+  uint64_t image_bytes() const { return image_bytes_; }  // PNG bytes of the listed pairs
   const std::filesystem::path& dir() const { return dir_; }
 
  private:
   void write_manifest();
   std::filesystem::path dir_;
   CaptureManifest manifest_;
+  uint64_t image_bytes_ = 0;
 };
 
 }  // namespace stipple::drivers

@@ -8,11 +8,15 @@
 namespace stipple::drivers {
 
 std::vector<std::string> rig_driver_names() {
+  std::vector<std::string> names = {"replay"};
 #ifdef STIPPLE_HAVE_ARAVIS
-  return {"replay", "aravis"};
-#else
-  return {"replay"};
+  names.emplace_back("aravis");
 #endif
+  names.emplace_back("v4l2");
+#ifdef STIPPLE_HAVE_LIBCAMERA
+  names.emplace_back("libcamera");
+#endif
+  return names;
 }
 
 Rig::Rig(const RigOptions& options) {
@@ -26,8 +30,9 @@ Rig::Rig(const RigOptions& options) {
     }
     name_ = capture_->manifest.rig;
     cameras_ = make_replay_cameras(options.replay, *capture_);
-    // Recorded pairs replay as recorded: by frame id, with the offset of the first pair.
-    sync_options_.by = PairBy::FrameId;
+    // Recorded pairs replay as recorded: by the capture id each replayed frame carries
+    // (the offset of the first pair kept for a config that asks for frame ids).
+    sync_options_.by = PairBy::CaptureId;
     if (!capture_->manifest.pairs.empty()) {
       const auto& p = capture_->manifest.pairs.front();
       sync_options_.right_id_offset = static_cast<int64_t>(p.right.frame_id) - static_cast<int64_t>(p.left.frame_id);
@@ -41,6 +46,28 @@ Rig::Rig(const RigOptions& options) {
     name_ = "aravis";
     cameras_ = make_aravis_cameras(options.aravis, calibration_.image_size);
     sync_options_ = default_aravis_sync(options.aravis);
+#endif
+  } else if (options.driver == "v4l2") {
+    if (options.calibration.empty())
+      throw InputError("calibration", "required for driver \"v4l2\" (the rig's calibration file)");
+    calibration_ = load_calibration(options.calibration);
+    name_ = "v4l2";
+    cameras_ = make_v4l2_cameras(options.v4l2, calibration_.image_size);
+    sync_options_ = default_v4l2_sync(options.v4l2);
+#ifdef STIPPLE_HAVE_LIBCAMERA
+  } else if (options.driver == "libcamera") {
+    if (options.calibration.empty())
+      throw InputError("calibration", "required for driver \"libcamera\" (the rig's calibration file)");
+    calibration_ = load_calibration(options.calibration);
+    name_ = "libcamera";
+    std::shared_ptr<lc::Manager> manager;
+    try {
+      manager = lc::system_manager();
+    } catch (const std::exception& e) {
+      throw InputError("libcamera", e.what());
+    }
+    cameras_ = make_libcamera_cameras(options.libcamera, calibration_.image_size, manager);
+    sync_options_ = default_libcamera_sync(options.libcamera);
 #endif
   } else {
     std::string names;

@@ -11,8 +11,10 @@
 #include "drivers/aravis/aravis_driver.hpp"
 #include "drivers/camera_driver.hpp"
 #include "drivers/capture.hpp"
+#include "drivers/libcamera/libcamera_driver.hpp"
 #include "drivers/replay/replay_driver.hpp"
 #include "drivers/rig_sync.hpp"
+#include "drivers/v4l2/v4l2_driver.hpp"
 
 namespace stipple::drivers {
 
@@ -20,7 +22,9 @@ struct RigOptions {
   std::string driver = "replay";      // one of rig_driver_names()
   ReplayOptions replay;               // driver "replay"
   AravisRigOptions aravis;            // driver "aravis" (built with STIPPLE_HAVE_ARAVIS)
-  std::optional<SyncOptions> sync;    // default: the driver's (replay: frame ids as recorded)
+  V4l2RigOptions v4l2;                // driver "v4l2"
+  LibcameraRigOptions libcamera;      // driver "libcamera" (built with STIPPLE_HAVE_LIBCAMERA)
+  std::optional<SyncOptions> sync;    // default: the driver's (replay: the recorded capture ids)
   std::filesystem::path calibration;  // live rigs: the calibration file; replay: optional override
 };
 

@@ -16,7 +16,8 @@ add_library(stipple_pipeline STATIC
   analysis.cpp
   sampler.cpp
   pipeline.cpp
-  runner.cpp)
+  runner.cpp
+  streaming_runner.cpp)
 add_library(stipple::pipeline ALIAS stipple_pipeline)
 target_link_libraries(stipple_pipeline
   PUBLIC stipple::types opencv_core

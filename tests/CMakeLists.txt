@@ -36,6 +36,7 @@ stipple_test(pipeline_test
     pipeline/synth_features_test.cpp
   LIBS stipple::pipeline stipple::cli opencv_imgproc opencv_ximgproc nlohmann_json::nlohmann_json
   LABELS unit)
+stipple_test(runner_test SOURCES pipeline/runner_test.cpp LIBS stipple::pipeline LABELS unit)
 stipple_test(tools_test SOURCES tools/ply_test.cpp tools/cli_test.cpp tools/synth_test.cpp
   LIBS stipple::cli nlohmann_json::nlohmann_json opencv_calib3d opencv_imgcodecs LABELS unit)
 add_dependencies(tools_test stipple stippled)
@@ -44,6 +45,17 @@ stipple_test(integration_test
   LIBS stipple::wire cppzmq
   LABELS integration)
 add_dependencies(integration_test stipple stippled)
+
+# The V4L2 and libcamera drivers through their seams: a fake kernel, a fake camera.
+# The few tests on this machine's kernel and libcamera skip what is absent.
+stipple_test(v4l2_test SOURCES drivers/v4l2_test.cpp drivers/fake_v4l2.cpp
+  LIBS stipple::drivers opencv_imgproc opencv_imgcodecs LABELS unit)
+add_dependencies(v4l2_test stipple)  # StippleCameras runs the tool
+stipple_test(libcamera_test SOURCES drivers/libcamera_test.cpp drivers/fake_libcamera.cpp
+  LIBS stipple::drivers spdlog::spdlog LABELS unit)
+if(STIPPLE_WITH_LIBCAMERA_FOUND)
+  target_link_libraries(libcamera_test PRIVATE PkgConfig::STIPPLE_WITH_LIBCAMERA_PC)
+endif()
 
 add_test(NAME include_rules COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/include_rules.py ${STIPPLE_ROOT})
 set_tests_properties(include_rules PROPERTIES LABELS repo)

@@ -1,5 +1,6 @@
 // stipple cameras: what every camera driver of this build sees.
 #include <fmt/format.h>
+#include <fmt/ranges.h>
 
 #include <iostream>
 
@@ -25,6 +26,40 @@ int run_cameras() {
 #else
   std::cout << "aravis: not in this build (built without Aravis: -DSTIPPLE_WITH_ARAVIS=OFF or libaravis-dev missing)\n";
 #endif
+  // V4L2: every node, with what VIDIOC_QUERYCAP says; only capture nodes count as cameras.
+  const auto nodes = drivers::list_v4l2_devices();
+  std::cout << fmt::format("v4l2: {} device{} (/dev/video*)\n", nodes.size(), nodes.size() == 1 ? "" : "s");
+  if (!nodes.empty()) {
+    std::cout << fmt::format("  {:<14} {:<12} {:<24} {:<28} {:<26} {}\n", "device", "driver", "card", "bus_info",
+                             "capabilities", "formats");
+    for (const auto& d : nodes) {
+      if (!d.error.empty()) {
+        std::cout << fmt::format("  {:<14} {}\n", d.path, d.error);
+        continue;
+      }
+      std::cout << fmt::format("  {:<14} {:<12} {:<24} {:<28} {:<26} {}\n", d.path, d.driver, d.card, d.bus_info,
+                               fmt::join(d.capabilities_names, ","), fmt::join(d.pixel_formats, " "));
+      if (d.capture) ++found;
+    }
+  }
+#ifdef STIPPLE_HAVE_LIBCAMERA
+  try {
+    const auto manager = drivers::lc::system_manager();
+    const auto cams = manager->cameras();
+    std::cout << fmt::format("libcamera: {} camera{} (libcamera {})\n", cams.size(), cams.size() == 1 ? "" : "s",
+                             manager->version());
+    if (!cams.empty()) {
+      std::cout << fmt::format("  {:<48} {}\n", "id", "model");
+      for (const auto& c : cams) std::cout << fmt::format("  {:<48} {}\n", c.id, c.model);
+    }
+    found += static_cast<int>(cams.size());
+  } catch (const std::exception& e) {
+    std::cout << fmt::format("libcamera: cannot list cameras: {}\n", e.what());
+  }
+#else
+  std::cout << "libcamera: not in this build (built without libcamera: -DSTIPPLE_WITH_LIBCAMERA=OFF or libcamera-dev "
+               "missing)\n";
+#endif
   std::cout << "replay: plays capture directories, no devices\n";
   if (found == 0) std::cout << "no cameras\n";
   return 0;
@@ -34,7 +69,9 @@ int run_cameras() {
 
 void add_cameras_command(CLI::App& app, int& exit_code) {
   auto* cmd = app.add_subcommand(
-      "cameras", "List the cameras every driver of this build sees (Aravis: GigE Vision and USB3 Vision devices)");
+      "cameras",
+      "List the cameras every driver of this build sees (Aravis: GigE Vision and USB3 Vision devices; V4L2: "
+      "/dev/video* nodes; libcamera: its cameras)");
   cmd->callback([&exit_code] { exit_code = run_cameras(); });
 }
 

@@ -11,7 +11,9 @@ void add_synth_command(CLI::App& app, int& exit_code);   // stipple synth
 
 // stipple cameras
 void add_cameras_command(CLI::App& app, int& exit_code);
-void add_analyze_command(CLI::App& app, int& exit_code);  // stipple analyze
-void add_bench_command(CLI::App& app, int& exit_code);    // stipple bench
+void add_analyze_command(CLI::App& app, int& exit_code);    // stipple analyze
+void add_bench_command(CLI::App& app, int& exit_code);      // stipple bench
+void add_record_command(CLI::App& app, int& exit_code);     // stipple record
+void add_calibrate_command(CLI::App& app, int& exit_code);  // stipple calibrate
 
 }  // namespace stipple::tools

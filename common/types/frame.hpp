@@ -7,6 +7,7 @@
 // so no SDK buffer ever outlives the driver's capture loop.
 #include <cstdint>
 #include <opencv2/core/mat.hpp>
+#include <optional>
 
 #include "common/types/clock.hpp"
 
@@ -22,13 +23,19 @@ struct Frame {
   Clock clock = Clock::HostMonotonic;
   int64_t host_arrival_ns = 0;  // CLOCK_MONOTONIC when the frame reached the host
   Side side = Side::Left;
+  // Incremented by the driver when its frame ids restart (camera reset, reconnect
+  // with fresh numbering): the rig synchronizer then learns the id offset again.
+  uint32_t id_epoch = 0;
+  // Replay only: the recorded pair's capture id. The synchronizer gives the pair
+  // this id (instead of its own counter), so a replay seeds the sampler as live did.
+  std::optional<uint64_t> capture_id;
 };
 
 // One synchronized capture: the input of the pipeline.
 struct FramePair {
   Frame left;
   Frame right;
-  uint64_t capture_id = 0;   // rig-level counter of pairs, from 0
+  uint64_t capture_id = 0;   // rig-level counter of pairs, from 0 (replay: as recorded)
   int64_t timestamp_ns = 0;  // capture time stamp (the left frame's) in `clock`
   Clock clock = Clock::HostMonotonic;
   int64_t host_arrival_ns = 0;  // arrival of the later frame: latency is measured from here

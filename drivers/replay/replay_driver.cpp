@@ -25,6 +25,12 @@ class ReplaySession {
         hi = std::max(hi, f->frame_id);
       }
     id_span_ = pairs.empty() ? 1 : hi - lo + 1;
+    uint64_t cap_lo = UINT64_MAX, cap_hi = 0;
+    for (const auto& p : pairs) {
+      cap_lo = std::min(cap_lo, p.capture_id);
+      cap_hi = std::max(cap_hi, p.capture_id);
+    }
+    capture_span_ = pairs.empty() ? 1 : cap_hi - cap_lo + 1;
     const int64_t t0 = pairs.empty() ? 0 : pairs.front().left.timestamp_ns;
     const int64_t t1 = pairs.empty() ? 0 : pairs.back().left.timestamp_ns;
     const int64_t mean_period = pairs.size() > 1 ? (t1 - t0) / static_cast<int64_t>(pairs.size() - 1) : 0;
@@ -92,12 +98,17 @@ class ReplaySession {
     return frame(k, s).timestamp_ns + static_cast<int64_t>(loop_of(k)) * duration_ns_;
   }
   uint64_t frame_id(size_t k, Side s) const { return frame(k, s).frame_id + loop_of(k) * id_span_; }
+  // The recorded capture id, so that the sampler's seed is the live one; loops
+  // continue above the recorded range.
+  uint64_t capture_id(size_t k) const {
+    return capture_.manifest.pairs[k % capture_.manifest.pairs.size()].capture_id + loop_of(k) * capture_span_;
+  }
   const Capture& capture() const { return capture_; }
 
  private:
   ReplayOptions options_;
   const Capture& capture_;
-  uint64_t id_span_ = 1;
+  uint64_t id_span_ = 1, capture_span_ = 1;
   int64_t period_ns_ = 0, duration_ns_ = 0;
   std::mutex mutex_;
   std::condition_variable cv_;
@@ -151,6 +162,7 @@ class ReplayCamera final : public CameraDriver {
       f.clock = cap.manifest.clock;
       f.frame_id = session_->frame_id(k, side_);
       f.timestamp_ns = session_->timestamp(k, side_);
+      f.capture_id = session_->capture_id(k);
       bool ok = true;
       try {
         f.image = read_capture_image(cap.image_path(session_->frame(k, side_).image), cap.calibration.image_size);

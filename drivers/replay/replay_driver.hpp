@@ -2,6 +2,10 @@
 // The replay driver: a recorded capture (or a Middlebury scene) delivered as two
 // per-camera streams, which the rig synchronizer pairs like live cameras.
 //
+// Each frame carries its pair's recorded capture id (Frame::capture_id; looped
+// passes add the recorded id range each time), which the rig pairs by and gives the
+// pair, so a replay seeds the sampler exactly as the recording rig did.
+//
 // The two streams advance in lockstep — a side delivers frame k only after the other
 // side delivered frame k-1 — so a slow consumer slows the replay down instead of
 // making one stream run ahead; no frame is lost to the replay itself.

@@ -52,9 +52,12 @@ TEST(Config, ErrorsNameFilePathAndValue) {
             "rig.json: /publish/endpoint: must be tcp://HOST:PORT, ipc://PATH or inproc://NAME, got \"http://x\"");
   EXPECT_EQ(error_of(R"({"driver": "replay"})"), "rig.json: /replay: missing: driver \"replay\" needs {\"path\": ...}");
 #ifdef STIPPLE_HAVE_ARAVIS
-  const std::string drivers = "replay, aravis";
+  std::string drivers = "replay, aravis, v4l2";
 #else
-  const std::string drivers = "replay";
+  std::string drivers = "replay, v4l2";
+#endif
+#ifdef STIPPLE_HAVE_LIBCAMERA
+  drivers += ", libcamera";
 #endif
   EXPECT_EQ(error_of(R"({"driver": "firewire", "replay": {"path": "c"}})"),
             "rig.json: /driver: must be one of " + drivers + ", got \"firewire\"");
@@ -143,8 +146,146 @@ TEST(Config, AravisKeys) {
   EXPECT_EQ(error_of(head + cams + R"(, "aravis": {"socket_buffer": 1}})"),
             "rig.json: /aravis/socket_buffer: unknown key");
 #else
-  EXPECT_EQ(error_of(R"({"driver": "aravis"})"), "rig.json: /driver: must be one of replay, got \"aravis\"");
+#ifdef STIPPLE_HAVE_LIBCAMERA
+  EXPECT_EQ(error_of(R"({"driver": "aravis"})"),
+            "rig.json: /driver: must be one of replay, v4l2, libcamera, got \"aravis\"");
+#else
+  EXPECT_EQ(error_of(R"({"driver": "aravis"})"), "rig.json: /driver: must be one of replay, v4l2, got \"aravis\"");
+#endif
   EXPECT_THROW(load_config(examples / "aravis.json"), InputError);
+#endif
+}
+
+TEST(Config, V4l2Keys) {
+  const auto examples = test::data_dir().parent_path().parent_path() / "config" / "examples";
+  const Config ex = load_config(examples / "v4l2.json");
+  EXPECT_EQ(ex.rig_options.driver, "v4l2");
+  const auto& v = ex.rig_options.v4l2;
+  EXPECT_EQ(v.split, drivers::V4l2Split::None);
+  EXPECT_EQ(v.cameras[0].device, "/dev/video0");
+  EXPECT_EQ(v.cameras[0].bus_info, "usb-0000:00:14.0-1");
+  EXPECT_EQ(v.cameras[1].device, "/dev/video2");
+  EXPECT_EQ(ex.rig_options.calibration, "/etc/stipple/usb-pair-calibration.yml");
+
+  // Defaults are the documented values.
+  const std::string head = R"({"driver": "v4l2", "calibration": "c.yml", )";
+  const std::string two = R"("v4l2": {"left": {"device": "/dev/video0"}, "right": {"bus_info": "usb-3"})";
+  const Config d = parse_config(head + two + "}}", "rig.json", "/etc/stipple");
+  EXPECT_EQ(d.rig_options.calibration, "/etc/stipple/c.yml");
+  EXPECT_EQ(d.rig_options.v4l2.cameras[1].bus_info, "usb-3");
+  EXPECT_TRUE(d.rig_options.v4l2.cameras[1].device.empty());
+  EXPECT_EQ(d.rig_options.v4l2.pixel_format, "GREY");
+  EXPECT_EQ(d.rig_options.v4l2.width, 0);
+  EXPECT_EQ(d.rig_options.v4l2.height, 0);
+  EXPECT_EQ(d.rig_options.v4l2.frame_rate, 30.0);
+  EXPECT_EQ(d.rig_options.v4l2.buffers, 4);
+  EXPECT_EQ(d.rig_options.v4l2.stall_timeout_ms, 2000);
+  EXPECT_EQ(d.rig_options.v4l2.reconnect_initial_ms, 100);
+  EXPECT_EQ(d.rig_options.v4l2.reconnect_max_ms, 5000);
+  EXPECT_FALSE(d.rig_options.sync.has_value());  // the driver's default (by time stamp)
+
+  // Side by side: one "camera" for both views.
+  const Config sbs = parse_config(
+      head + R"("v4l2": {"split": "side_by_side", "camera": {"device": "/dev/video1"}, "width": 1280, "height": 480,
+                "pixel_format": "YUYV"}})",
+      "rig.json", "/etc/stipple");
+  EXPECT_EQ(sbs.rig_options.v4l2.split, drivers::V4l2Split::SideBySide);
+  EXPECT_EQ(sbs.rig_options.v4l2.cameras[0].device, "/dev/video1");
+  EXPECT_EQ(sbs.rig_options.v4l2.width, 1280);
+  EXPECT_EQ(sbs.rig_options.v4l2.pixel_format, "YUYV");
+
+  EXPECT_EQ(error_of(R"({"driver": "v4l2", "calibration": "c.yml"})"),
+            "rig.json: /v4l2: missing: driver \"v4l2\" needs {\"left\": {...}, \"right\": {...}, ...}");
+  EXPECT_EQ(error_of(R"({"driver": "v4l2", )" + two + "}}"),
+            "rig.json: /calibration: missing: driver \"v4l2\" needs the rig's calibration file");
+  EXPECT_EQ(error_of(head + R"("v4l2": {"left": {"device": "/dev/video0"}}})"),
+            "rig.json: /v4l2/right: missing: give the camera's \"device\" or \"bus_info\"");
+  EXPECT_EQ(error_of(head + R"("v4l2": {"left": {}, "right": {"device": "/dev/video2"}}})"),
+            "rig.json: /v4l2/left: give \"device\" (a /dev/video* node), \"bus_info\" (as `stipple cameras` shows it), "
+            "or both");
+  EXPECT_EQ(error_of(head + R"("v4l2": {"left": {"device": "video0"}, "right": {"device": "/dev/video2"}}})"),
+            "rig.json: /v4l2/left/device: must be an absolute device path such as /dev/video0, got \"video0\"");
+  EXPECT_EQ(
+      error_of(head + R"("v4l2": {"left": {"device": "/dev/video0", "businfo": "x"}, "right": {"device": "/d"}}})"),
+      "rig.json: /v4l2/left/businfo: unknown key");
+  EXPECT_EQ(error_of(head + two + R"(, "pixel_format": "RGB3"}})"),
+            "rig.json: /v4l2/pixel_format: must be one of GREY, Y10, Y12, Y16, Y10P, YUYV, UYVY, MJPG, BA81, GBRG, "
+            "GRBG, RGGB, got \"RGB3\"");
+  EXPECT_EQ(error_of(head + two + R"(, "buffers": 1}})"), "rig.json: /v4l2/buffers: must be in [2, 32], got 1");
+  EXPECT_EQ(error_of(head + two + R"(, "width": 640}})"),
+            "rig.json: /v4l2/height: give both width and height, or neither (the calibration's size)");
+  EXPECT_EQ(error_of(head + two + R"(, "frame_rate": 2, "stall_timeout_ms": 500}})"),
+            "rig.json: /v4l2/stall_timeout_ms: must be at least two frame periods (1000.000000 ms at frame_rate "
+            "2.000000 Hz), got 500");
+  EXPECT_EQ(error_of(head + two + R"(, "split": "top_bottom"}})"),
+            "rig.json: /v4l2/split: must be one of none, side_by_side, got \"top_bottom\"");
+  EXPECT_EQ(error_of(head + two + R"(, "split": "side_by_side"}})"),
+            "rig.json: /v4l2/left: with \"split\": \"side_by_side\" one device holds both views: give \"camera\" "
+            "instead");
+  EXPECT_EQ(error_of(head + R"("v4l2": {"split": "side_by_side"}})"),
+            "rig.json: /v4l2/camera: missing: the side-by-side device's \"device\" or \"bus_info\"");
+  EXPECT_EQ(error_of(head + R"("v4l2": {"split": "side_by_side", "camera": {"device": "/dev/v"}, "width": 641,
+                    "height": 480}})"),
+            "rig.json: /v4l2/width: must be even side by side (two views), got 641");
+  EXPECT_EQ(error_of(head + two + R"(, "camera": {"device": "/dev/video1"}}})"),
+            "rig.json: /v4l2/camera: only with \"split\": \"side_by_side\" (else give \"left\" and \"right\")");
+  EXPECT_EQ(error_of(head + two + R"(, "fps": 30}})"), "rig.json: /v4l2/fps: unknown key");
+  // The section belongs to its driver, in every build.
+  EXPECT_EQ(error_of(R"({"replay": {"path": "c"}, )" + two + "}}"),
+            "rig.json: /v4l2: only valid with \"driver\": \"v4l2\"");
+}
+
+TEST(Config, LibcameraKeys) {
+  const auto examples = test::data_dir().parent_path().parent_path() / "config" / "examples";
+  const std::string two = R"("libcamera": {"left": {"id": "/base/cam0"}, "right": {"id": "/base/cam1"})";
+  EXPECT_EQ(error_of(R"({"replay": {"path": "c"}, )" + two + "}}"),
+            "rig.json: /libcamera: only valid with \"driver\": \"libcamera\"");
+#ifdef STIPPLE_HAVE_LIBCAMERA
+  const Config ex = load_config(examples / "libcamera.json");
+  EXPECT_EQ(ex.rig_options.driver, "libcamera");
+  EXPECT_EQ(ex.rig_options.libcamera.cameras[0].id, "/base/soc/i2c0mux/i2c@0/ov9281@60");
+  EXPECT_EQ(ex.rig_options.libcamera.cameras[1].id, "/base/soc/i2c0mux/i2c@1/ov9281@60");
+
+  const std::string head = R"({"driver": "libcamera", "calibration": "c.yml", )";
+  const Config d = parse_config(head + two + "}}", "rig.json", "/etc/stipple");
+  const auto& o = d.rig_options.libcamera;
+  EXPECT_EQ(o.role, drivers::lc::StreamRole::Raw);
+  EXPECT_EQ(o.pixel_format, "auto");
+  EXPECT_EQ(o.frame_rate, 30.0);
+  EXPECT_EQ(o.buffers, 4);
+  EXPECT_EQ(o.queue_frames, 4);
+  EXPECT_EQ(o.stall_timeout_ms, 2000);
+  EXPECT_EQ(o.reconnect_initial_ms, 100);
+  EXPECT_EQ(o.reconnect_max_ms, 5000);
+  const Config v = parse_config(head + two + R"(, "role": "viewfinder", "pixel_format": "YUYV"}})", "rig.json", "/");
+  EXPECT_EQ(v.rig_options.libcamera.role, drivers::lc::StreamRole::Viewfinder);
+  EXPECT_EQ(v.rig_options.libcamera.pixel_format, "YUYV");
+
+  EXPECT_EQ(error_of(R"({"driver": "libcamera", "calibration": "c.yml"})"),
+            "rig.json: /libcamera: missing: driver \"libcamera\" needs {\"left\": {...}, \"right\": {...}, ...}");
+  EXPECT_EQ(error_of(R"({"driver": "libcamera", )" + two + "}}"),
+            "rig.json: /calibration: missing: driver \"libcamera\" needs the rig's calibration file");
+  EXPECT_EQ(error_of(head + R"("libcamera": {"left": {"id": "a"}}})"),
+            "rig.json: /libcamera/right: missing: give the camera's libcamera \"id\" (`stipple cameras` lists them)");
+  EXPECT_EQ(error_of(head + R"("libcamera": {"left": {}, "right": {"id": "b"}}})"),
+            "rig.json: /libcamera/left/id: missing required field");
+  EXPECT_EQ(error_of(head + R"("libcamera": {"left": {"id": ""}, "right": {"id": "b"}}})"),
+            "rig.json: /libcamera/left/id: must name a libcamera camera, got \"\"");
+  EXPECT_EQ(error_of(head + R"("libcamera": {"left": {"id": "a"}, "right": {"id": "a"}}})"),
+            "rig.json: /libcamera/right: is the same camera as left (\"a\")");
+  EXPECT_EQ(error_of(head + two + R"(, "role": "still"}})"),
+            "rig.json: /libcamera/role: must be one of raw, viewfinder, got \"still\"");
+  EXPECT_NE(error_of(head + two + R"(, "pixel_format": "MJPEG"}})")
+                .find("rig.json: /libcamera/pixel_format: must be one of auto, R8, R10, "),
+            std::string::npos);
+  EXPECT_EQ(error_of(head + two + R"(, "queue_frames": 0}})"),
+            "rig.json: /libcamera/queue_frames: must be in [1, 64], got 0");
+  EXPECT_EQ(error_of(head + R"("libcamera": {"left": {"id": "a", "index": 0}, "right": {"id": "b"}}})"),
+            "rig.json: /libcamera/left/index: unknown key");
+  EXPECT_EQ(error_of(head + two + R"(, "exposure_us": 5}})"), "rig.json: /libcamera/exposure_us: unknown key");
+#else
+  EXPECT_NE(error_of(R"({"driver": "libcamera"})").find("rig.json: /driver: must be one of "), std::string::npos);
+  EXPECT_THROW(load_config(examples / "libcamera.json"), InputError);
 #endif
 }
 

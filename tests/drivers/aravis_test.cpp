@@ -377,8 +377,9 @@ TEST_F(AravisLoopback, PacketLossIsCountedAndIncompleteFramesDropped) {
 TEST_F(AravisLoopback, ReconnectsAfterTheCameraProcessRestarts) {
   auto fake = left();
   const cv::Mat expected = gray("im0.png");
-  AravisCamera camera(camera_by_id(fake->id()), fast_options(AravisAcquisition::SoftwareTrigger, 10), Side::Left,
-                      kArtL);
+  // 4 fps: on a loaded CI machine a frame may arrive over 100 ms after its trigger,
+  // and the driver then (rightly) drops it as a second frame for the next trigger.
+  AravisCamera camera(camera_by_id(fake->id()), fast_options(AravisAcquisition::SoftwareTrigger, 4), Side::Left, kArtL);
   Inbox<Frame> inbox;
   camera.start([&](Frame&& f) { inbox.push(std::move(f)); });
   ASSERT_TRUE(inbox.wait_for(5, 5s));

@@ -131,5 +131,23 @@ TEST(Calibration, WriteThenLoadRoundTrips) {
   EXPECT_EQ(b.image_size, a.image_size);
 }
 
+TEST(Calibration, RecordedMiddleburyCalibrationStaysPrerectifiedAndExact) {
+  // A rig calibrated with a Middlebury calib.txt, recorded as YAML: the replay must
+  // skip the remap as live did and see bit-identical matrices.
+  test::TempDir tmp;
+  const auto a = load_middlebury_calibration(test::middlebury_dir("ArtL") / "calib.txt");
+  write_opencv_calibration(tmp / "c.yml", a, 0.25);
+  const auto b = load_opencv_calibration(tmp / "c.yml");
+  EXPECT_TRUE(b.prerectified);
+  EXPECT_EQ(a.id, b.id);
+  for (const auto& [x, y] : {std::pair{&a.M1, &b.M1}, {&a.D1, &b.D1}, {&a.R1, &b.R1}, {&a.P2, &b.P2}, {&a.Q, &b.Q}})
+    EXPECT_EQ(cv::norm(*x, *y, cv::NORM_INF), 0.0);
+  EXPECT_FALSE(std::filesystem::exists(tmp / "c.yml.tmp"));
+  EXPECT_NE(test::read_text(tmp / "c.yml").find("rms: 2.5"), std::string::npos);
+  std::string text = test::read_text(tmp / "c.yml");
+  text.replace(text.find("prerectified: 1"), 15, "prerectified: 2");
+  EXPECT_EQ(error_of([&] { parse_opencv_calibration(text, "c.yml"); }), "c.yml: prerectified: must be 0 or 1");
+}
+
 }  // namespace
 }  // namespace stipple::drivers

@@ -151,5 +151,49 @@ TEST(Replay, StopIsPromptInRealTime) {
   EXPECT_LT(std::chrono::steady_clock::now() - t0, std::chrono::milliseconds(500));
 }
 
+TEST(Replay, DeliversTheRecordedCaptureIds) {
+  // A recording whose rig skipped capture ids (pairs it could not write) and whose
+  // right camera's numbering jumped midway: the replay pairs and names every pair
+  // as recorded, so the sampler seed mix(seed, capture_id) is the live one.
+  test::TempDir tmp;
+  const auto calib = load_middlebury_calibration(test::middlebury_dir("ArtL") / "calib.txt");
+  CaptureManifest header;
+  header.rig = "gaps";
+  header.cameras[0] = {"L", "Mono8", 8};
+  header.cameras[1] = {"R", "Mono8", 8};
+  CaptureWriter w(tmp / "cap", header, calib);
+  const uint64_t recorded[] = {17, 18, 20, 21};
+  for (int i = 0; i < 4; ++i) {
+    FramePair p;
+    p.capture_id = recorded[i];
+    p.left.image = cv::Mat(calib.image_size, CV_8UC1, cv::Scalar(i));
+    p.right.image = cv::Mat(calib.image_size, CV_8UC1, cv::Scalar(i));
+    p.left.frame_id = 100 + static_cast<uint64_t>(i);
+    p.right.frame_id = (i < 2 ? 5 : 9000) + static_cast<uint64_t>(i);
+    p.left.timestamp_ns = 1'000'000'000 + i * 20'000'000;
+    p.right.timestamp_ns = p.left.timestamp_ns + 1000;
+    w.append(p);
+  }
+  RigOptions o;
+  o.replay.path = tmp / "cap";
+  o.replay.pace = ReplayPace::AsFastAsPossible;
+  o.replay.loop = true;
+  o.replay.max_captures = 8;
+  Rig rig(o);
+  Collected got;
+  rig.start(got.sink());
+  ASSERT_TRUE(got.wait_for(8));
+  rig.stop();
+  ASSERT_EQ(got.pairs.size(), 8u);
+  // The second pass continues above the recorded range (17..21: 5 ids).
+  const uint64_t expected[] = {17, 18, 20, 21, 22, 23, 25, 26};
+  for (size_t i = 0; i < 8; ++i) {
+    EXPECT_EQ(got.pairs[i].capture_id, expected[i]) << "pair " << i;
+    EXPECT_EQ(got.pairs[i].left.image.at<uint8_t>(0, 0), i % 4);
+    EXPECT_EQ(got.pairs[i].right.image.at<uint8_t>(0, 0), i % 4);
+  }
+  EXPECT_EQ(rig.status().sync.unpaired_left + rig.status().sync.unpaired_right, 0u);
+}
+
 }  // namespace
 }  // namespace stipple::drivers

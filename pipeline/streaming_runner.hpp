@@ -1,0 +1,60 @@
+#pragma once
+// The streaming runner: capture, surface building, sampling and the sink run
+// concurrently, joined by bounded queues, so that matching of capture k+1 overlaps
+// sampling of capture k.
+//
+//   submit() --[input: queue_depth]--> surface workers (rectify .. classify; several
+//   captures at once) --[surfaces: surface_queue_depth, put back in capture order]-->
+//   sampler thread --[clouds: cloud_queue_depth]--> sink thread (the publish)
+//
+// Back-pressure: only the input queue drops. When it is full a new capture pushes out
+// the oldest waiting one (DropOldest, counted in `dropped`), or submit() waits for room
+// (Block: a replay as fast as possible loses nothing). Downstream queues never drop:
+// a full one makes its producer wait, which backs work up into the input queue.
+// Memory is bounded by the queue bounds plus one capture per thread.
+//
+// Threads: submit(), set_sampler(), stop(), idle(), counters() and stats() may be
+// called from any thread. Surfaces are touched by one worker, then by the sampler
+// thread; clouds by the sampler, then by the sink thread; the sink runs on the sink
+// thread only, one call at a time, in capture order.
+#include <memory>
+
+#include "pipeline/runner.hpp"
+
+namespace stipple::pipeline {
+
+enum class Backpressure {
+  DropOldest,  // a full input queue drops its oldest capture (live cameras: stay current)
+  Block,       // submit() waits for room (replay "fast": lose nothing)
+};
+
+struct StreamingRunnerOptions {
+  size_t queue_depth = 2;  // captures waiting for a surface worker
+  Backpressure backpressure = Backpressure::DropOldest;
+  int surface_workers = 0;         // threads building surfaces at once; 0: one per core, at most 2
+  size_t surface_queue_depth = 1;  // finished surfaces waiting for the sampler
+  size_t cloud_queue_depth = 2;    // clouds waiting for the sink
+};
+
+class StreamingRunner final : public Runner {
+ public:
+  StreamingRunner(std::shared_ptr<const Pipeline> pipeline, CloudSink sink, const StreamingRunnerOptions& options = {});
+  StreamingRunner(RunnerStages stages, CloudSink sink, const StreamingRunnerOptions& options = {});
+  ~StreamingRunner() override;
+  StreamingRunner(const StreamingRunner&) = delete;
+  StreamingRunner& operator=(const StreamingRunner&) = delete;
+
+  void submit(FramePair&& pair) override;
+  void set_sampler(const SamplerOptions& sampler) override;
+  SamplerOptions sampler() const override;
+  void stop() override;
+  bool idle() const override;
+  RunnerCounters counters() const override;
+  RunnerStats stats() const override;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace stipple::pipeline

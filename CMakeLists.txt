@@ -30,3 +30,8 @@ if(STIPPLE_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)
 endif()
+# libFuzzer targets (clang only): cmake --preset fuzz, tools/run-fuzz.
+if(STIPPLE_BUILD_FUZZ)
+  enable_testing()
+  add_subdirectory(tests/fuzz)
+endif()

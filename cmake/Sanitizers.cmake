@@ -10,3 +10,16 @@ if(STIPPLE_ENABLE_TSAN)
   add_compile_options(-fsanitize=thread -fno-omit-frame-pointer)
   add_link_options(-fsanitize=thread)
 endif()
+# libFuzzer (tests/fuzz): every library gets libFuzzer's coverage instrumentation and
+# ASan + UBSan; only the fuzz targets link libFuzzer's main (-fsanitize=fuzzer).
+if(STIPPLE_BUILD_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+    message(FATAL_ERROR "STIPPLE_BUILD_FUZZ needs clang (libFuzzer): use cmake --preset fuzz")
+  endif()
+  if(STIPPLE_ENABLE_ASAN OR STIPPLE_ENABLE_TSAN)
+    message(FATAL_ERROR "STIPPLE_BUILD_FUZZ brings its own ASan + UBSan: leave STIPPLE_ENABLE_ASAN/TSAN off")
+  endif()
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-omit-frame-pointer
+                      -fno-sanitize-recover=undefined)
+  add_link_options(-fsanitize=address,undefined)
+endif()

@@ -2,8 +2,11 @@
 #include <spdlog/spdlog.h>
 
 #include <CLI/CLI.hpp>
+#include <condition_variable>
 #include <csignal>
 #include <iostream>
+#include <mutex>
+#include <thread>
 
 #include "common/log/logging.hpp"
 #include "common/log/memory.hpp"
@@ -142,8 +145,32 @@ int main(int argc, char** argv) {
     }
   }
   notifier.stopping(service->rig_name() + ": stopping");
+  // Sampling is cancelled at once, but a surface stage (matching) in flight is not
+  // cancellable: past the deadline the capture is abandoned and we exit anyway, so a
+  // stop takes at most ~1.5 s however loaded the machine is.
+  std::mutex stop_mutex;
+  std::condition_variable stop_cv;
+  bool stopped = false, destroying = false;
+  std::thread deadline([&] {
+    std::unique_lock lock(stop_mutex);
+    if (stop_cv.wait_for(lock, 1500ms, [&] { return stopped; })) return;
+    spdlog::warn("stop: the capture in flight did not finish within 1.5 s: abandoned; {}exiting",
+                 destroying ? "" : "published " + std::to_string(service->published()) + " clouds; ");
+    spdlog::default_logger()->flush();
+    std::_Exit(0);
+  });
   service->stop();
   spdlog::info("{}", service->summary());
+  {
+    std::lock_guard lock(stop_mutex);
+    destroying = true;
+  }
   service.reset();
+  {
+    std::lock_guard lock(stop_mutex);
+    stopped = true;
+  }
+  stop_cv.notify_all();
+  deadline.join();
   return 0;
 }

@@ -57,8 +57,15 @@ bool same_sampler(const pipeline::SamplerOptions& a, const pipeline::SamplerOpti
 }
 
 Json sampler_json(const pipeline::SamplerOptions& s) {
-  return {{"mode", pipeline::to_string(s.mode)}, {"budget", s.budget}, {"seed", s.seed}, {"uniform", s.uniform},
-          {"progressive", s.progressive},        {"level", s.level}};
+  return {{"mode", pipeline::to_string(s.mode)},
+          {"budget", s.budget},
+          {"seed", s.seed},
+          {"uniform", s.uniform},
+          {"progressive", s.progressive},
+          {"level", s.level},
+          {"spatial_resolution_m", s.radius.spatial_resolution},
+          {"c_sharp", s.radius.c_sharp},
+          {"c_smooth", s.radius.c_smooth}};
 }
 
 std::map<std::string, uint64_t> driver_counters(const drivers::DriverCounters& c) {

@@ -70,8 +70,9 @@ class Service {
   // The name of a service thread whose heartbeat is older than `limit`, if any.
   std::optional<std::string> unresponsive(std::chrono::milliseconds limit) const;
 
-  std::string status_line() const;  // for STATUS=: fps, latency, drops, stalls
-  std::string summary() const;      // one line of totals, for the log at exit
+  std::string status_line() const;                                // for STATUS=: fps, latency, drops, stalls
+  std::string summary() const;                                    // one line of totals, for the log at exit
+  uint64_t published() const { return publisher_->published(); }  // lock-free: for a stop past its deadline
   const std::string& endpoint() const { return publisher_->endpoint(); }
   const std::string& control_endpoint() const { return control_endpoint_; }
   const std::string& rig_name() const { return rig_name_; }

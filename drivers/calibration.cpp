@@ -41,6 +41,20 @@ cv::Mat read_mat(const cv::FileStorage& fs, const std::string& source, const cha
     if (required) throw InputError(source + ": " + name, "missing");
     return {};
   }
+  // Every matrix here is small (at most 4x4, or 14 coefficients), but OpenCV allocates
+  // rows x cols before it finds the data too short: a few bytes of YAML could ask for
+  // gigabytes (found by fuzz_opencv_calibration). The declared size is checked first.
+  if (n.isMap()) {
+    if (!n["sizes"].empty()) throw InputError(source + ": " + name, "must be a 2-D matrix (rows, cols)");
+    for (const char* dim : {"rows", "cols"})
+      if (const cv::FileNode d = n[dim]; !d.empty()) {
+        // Not an integer ("cols: \xff 5") would be read as a huge one.
+        if (!d.isInt()) throw InputError(source + ": " + name, std::string(dim) + " must be an integer");
+        if (static_cast<int>(d) < 0 || static_cast<int>(d) > 64)
+          throw InputError(source + ": " + name,
+                           std::string(dim) + " must be in [0, 64], got " + std::to_string(static_cast<int>(d)));
+      }
+  }
   cv::Mat m;
   try {
     n >> m;
@@ -157,17 +171,39 @@ void compute_rectification(StereoCalibration& c) {
 }
 
 StereoCalibration parse_opencv_calibration(std::string_view text, const std::string& source) {
+  // OpenCV 4.6's parsers read the text as a C string in places: a NUL byte makes its
+  // XML parser read through a null pointer (found by fuzz_opencv_calibration). A
+  // calibration is text, so NUL is refused here.
+  if (text.find('\0') != std::string_view::npos)
+    throw InputError(source, "not an OpenCV FileStorage document (contains a NUL byte)");
+  // Its XML parser also reads through a null pointer on a truncated header ("<?xml ve="):
+  // XML must have a complete header and an <opencv_storage> element.
+  if (const size_t start = text.find_first_not_of(" \t\r\n");
+      start != std::string_view::npos && text.substr(start).starts_with("<?xml")) {
+    const size_t head_end = text.find("?>", start);
+    if (head_end == std::string_view::npos || text.find("<opencv_storage>", head_end) == std::string_view::npos ||
+        text.find("</opencv_storage>", head_end) == std::string_view::npos)
+      throw InputError(source, "not an OpenCV FileStorage document (XML without a header and <opencv_storage>)");
+  }
   cv::FileStorage fs;
   try {
     fs.open(std::string(text), cv::FileStorage::READ | cv::FileStorage::MEMORY);
   } catch (const cv::Exception& e) {
     throw InputError(source, "not an OpenCV FileStorage document (" + e.err + ")");
+  } catch (const std::exception& e) {
+    // OpenCV's parsers also let std::length_error and the like through on malformed
+    // text (found by fuzz_opencv_calibration).
+    throw InputError(source, std::string("not an OpenCV FileStorage document (") + e.what() + ")");
   }
   if (!fs.isOpened()) throw InputError(source, "not an OpenCV FileStorage document");
   try {
     return from_filestorage(fs, source);
+  } catch (const InputError&) {
+    throw;
   } catch (const cv::Exception& e) {
     throw InputError(source, "malformed calibration (" + e.err + ")");
+  } catch (const std::exception& e) {
+    throw InputError(source, std::string("malformed calibration (") + e.what() + ")");
   }
 }
 

@@ -58,7 +58,9 @@ void write_file_atomic(const fs::path& file, std::string_view text) {
 void write_file_atomic(const fs::path& file, const void* data, size_t size) {
   const fs::path tmp = file.string() + ".tmp";
   const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
-  if (fd < 0) throw InputError(tmp.string(), std::string("cannot create: ") + std::strerror(errno));
+  // Errors name the file being written (its temporary twin is an implementation
+  // detail, and is removed).
+  if (fd < 0) throw InputError(file.string(), std::string("cannot create: ") + std::strerror(errno));
   const auto* p = static_cast<const char*>(data);
   size_t left = size;
   while (left > 0) {
@@ -68,15 +70,18 @@ void write_file_atomic(const fs::path& file, const void* data, size_t size) {
       const int err = errno;
       ::close(fd);
       ::unlink(tmp.c_str());
-      throw InputError(tmp.string(), std::string("write failed: ") + std::strerror(err));
+      throw InputError(file.string(), std::string("write failed: ") + std::strerror(err));
     }
     p += n;
     left -= static_cast<size_t>(n);
   }
-  if (::fsync(fd) != 0 || ::close(fd) != 0) {
-    const int err = errno;
+  const bool synced = ::fsync(fd) == 0;
+  int flush_error = errno;
+  const bool closed = ::close(fd) == 0;  // always closed, even when fsync failed
+  if (synced && !closed) flush_error = errno;
+  if (!synced || !closed) {
     ::unlink(tmp.c_str());
-    throw InputError(tmp.string(), std::string("cannot flush: ") + std::strerror(err));
+    throw InputError(file.string(), std::string("cannot flush: ") + std::strerror(flush_error));
   }
   if (::rename(tmp.c_str(), file.c_str()) != 0) {
     const int err = errno;
@@ -158,6 +163,9 @@ std::string manifest_json(const CaptureManifest& m) {
 }
 
 cv::Mat read_capture_image(const fs::path& file, cv::Size expected) {
+  // Checked first: cv::imread of a missing file also logs its own warning, and the
+  // error is meant to be one line.
+  if (std::error_code ec; !fs::exists(file, ec) && !ec) throw InputError(file.string(), "image file missing");
   cv::Mat img;
   try {
     img = cv::imread(file.string(), cv::IMREAD_UNCHANGED);
@@ -313,7 +321,11 @@ void CaptureWriter::append(const FramePair& pair) {
   try {
     write_manifest();
   } catch (...) {
-    manifest_.pairs.pop_back();  // the manifest on disk still lists only complete pairs
+    // The manifest on disk still lists only the pairs before this one; its images,
+    // listed nowhere, go (the capture stays as it was before the call).
+    manifest_.pairs.pop_back();
+    ::unlink((dir_ / p.left.image).c_str());
+    ::unlink((dir_ / p.right.image).c_str());
     throw;
   }
   image_bytes_ += bytes;

@@ -12,13 +12,14 @@ target_compile_definitions(stipple_test_support PUBLIC
 target_link_libraries(stipple_test_support PUBLIC stipple::drivers stipple::pipeline opencv_core opencv_imgcodecs
   GTest::gtest)
 
-# stipple_test(<name> SOURCES ... LIBS ... [LABELS ...])
+# stipple_test(<name> SOURCES ... LIBS ... [LABELS ...] [PROPERTIES ...])
+# PROPERTIES: more ctest properties of every discovered test (RESOURCE_LOCK, TIMEOUT).
 function(stipple_test name)
-  cmake_parse_arguments(T "" "" "SOURCES;LIBS;LABELS" ${ARGN})
+  cmake_parse_arguments(T "" "" "SOURCES;LIBS;LABELS;PROPERTIES" ${ARGN})
   add_executable(${name} ${T_SOURCES})
   target_link_libraries(${name} PRIVATE stipple_test_support ${T_LIBS} GTest::gtest_main)
   stipple_set_warnings(${name})
-  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS "${T_LABELS}")
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS "${T_LABELS}" ${T_PROPERTIES})
 endfunction()
 
 stipple_test(common_test
@@ -41,10 +42,31 @@ stipple_test(tools_test SOURCES tools/ply_test.cpp tools/cli_test.cpp tools/synt
   LIBS stipple::cli nlohmann_json::nlohmann_json opencv_calib3d opencv_imgcodecs LABELS unit)
 add_dependencies(tools_test stipple stippled)
 stipple_test(integration_test
-  SOURCES integration/daemon_replay_test.cpp
+  SOURCES integration/daemon_replay_test.cpp integration/faults_test.cpp
   LIBS stipple::wire cppzmq
   LABELS integration)
 add_dependencies(integration_test stipple stippled)
+
+# stippled as a service: signals, reloads, control, subscribers, CURVE, sd_notify,
+# the unit file and `cmake --install` (real processes and sockets).
+stipple_test(daemon_test
+  SOURCES daemon/service_test.cpp daemon/systemd_test.cpp
+  LIBS stipple::wire cppzmq nlohmann_json::nlohmann_json
+  LABELS integration
+  PROPERTIES TIMEOUT 240)
+target_compile_definitions(daemon_test PRIVATE STIPPLE_BINARY_DIR="${CMAKE_BINARY_DIR}"
+  STIPPLE_CMAKE_COMMAND="${CMAKE_COMMAND}")
+add_dependencies(daemon_test stipple stippled)
+
+# stipple record (replay rig: SIGKILL, disk full on a tmpfs, progress) and stipple
+# calibrate (opencv-doc's chessboards; skips without opencv-doc).
+stipple_test(record_test SOURCES tools/record_test.cpp LIBS stipple::drivers opencv_core
+  LABELS integration PROPERTIES TIMEOUT 600)
+add_dependencies(record_test stipple)
+stipple_test(calibrate_test SOURCES tools/calibrate_test.cpp
+  LIBS stipple::drivers stipple::pipeline opencv_calib3d opencv_imgcodecs opencv_imgproc
+  LABELS integration PROPERTIES TIMEOUT 600)
+add_dependencies(calibrate_test stipple)
 
 # The V4L2 and libcamera drivers through their seams: a fake kernel, a fake camera.
 # The few tests on this machine's kernel and libcamera skip what is absent.
@@ -65,7 +87,7 @@ set_tests_properties(include_rules PROPERTIES LABELS repo)
 # they never run in parallel with each other (RESOURCE_LOCK).
 if(STIPPLE_WITH_ARAVIS_FOUND)
   add_executable(fake_gv_camera support/fake_gv_camera.cpp)
-  target_link_libraries(fake_gv_camera PRIVATE PkgConfig::STIPPLE_WITH_ARAVIS_PC opencv_core opencv_imgcodecs)
+  target_link_libraries(fake_gv_camera PRIVATE PkgConfig::STIPPLE_WITH_ARAVIS_PC opencv_core opencv_imgcodecs opencv_imgproc)
   stipple_set_warnings(fake_gv_camera)
 
   add_executable(aravis_test drivers/aravis_test.cpp integration/daemon_aravis_test.cpp)
@@ -76,6 +98,14 @@ if(STIPPLE_WITH_ARAVIS_FOUND)
   add_dependencies(aravis_test fake_gv_camera stipple stippled)
   gtest_discover_tests(aravis_test DISCOVERY_TIMEOUT 60
     PROPERTIES LABELS aravis RESOURCE_LOCK aravis_gvcp_port TIMEOUT 60)
+
+  # Record the simulators with stipple record, replay the recording: the same pixels,
+  # and the live daemon's payloads bit for bit.
+  stipple_test(record_replay_test SOURCES integration/record_replay_test.cpp
+    LIBS stipple::drivers stipple::wire cppzmq opencv_imgcodecs opencv_imgproc
+    LABELS aravis PROPERTIES RESOURCE_LOCK aravis_gvcp_port TIMEOUT 300)
+  target_compile_definitions(record_replay_test PRIVATE STIPPLE_FAKE_GV_CAMERA="$<TARGET_FILE:fake_gv_camera>")
+  add_dependencies(record_replay_test fake_gv_camera stipple stippled)
 endif()
 
 if(STIPPLE_BUILD_BENCH)

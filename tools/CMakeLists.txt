@@ -1,6 +1,6 @@
 # The `stipple` command-line tool. Its commands form a library so that tests link them.
-add_library(stipple_cli STATIC ply.cpp pictures.cpp plot.cpp quality.cpp cmd_sub.cpp cmd_sample.cpp cmd_analyze.cpp cmd_bench.cpp bench_scenes.cpp
-  synth.cpp cmd_synth.cpp cmd_cameras.cpp cmd_record.cpp cmd_calibrate.cpp)
+add_library(stipple_cli STATIC ply.cpp pictures.cpp plot.cpp quality.cpp cmd_sub.cpp cmd_sample.cpp cmd_analyze.cpp cmd_bench.cpp bench_daemon.cpp bench_scenes.cpp
+  synth.cpp cmd_synth.cpp cmd_cameras.cpp cmd_record.cpp cmd_calibrate.cpp cmd_keygen.cpp)
 add_library(stipple::cli ALIAS stipple_cli)
 target_link_libraries(stipple_cli
   PUBLIC stipple::types CLI11::CLI11

@@ -15,6 +15,7 @@
 #include "drivers/ground_truth.hpp"
 #include "pipeline/analysis.hpp"
 #include "pipeline/pipeline.hpp"
+#include "tools/bench_daemon.hpp"
 #include "tools/bench_scenes.hpp"
 #include "tools/commands.hpp"
 #include "tools/quality.hpp"
@@ -36,7 +37,26 @@ struct BenchOptions {
   std::string work = (fs::temp_directory_path() / "stipple-bench").string();
   std::string middlebury = STIPPLE_DATA_DIR "/middlebury";
   std::string python = "/usr/bin/python3";
+  bool daemon = false;              // --daemon: the whole stippled against the matcher alone
+  std::string soak;                 // --soak DURATION
+  DaemonBenchOptions daemon_bench;  // --daemon and --soak
 };
+
+// "600", "600s", "10m", "1h" -> seconds.
+double parse_duration(const std::string& text) {
+  size_t end = 0;
+  double v = 0;
+  try {
+    v = std::stod(text, &end);
+  } catch (const std::exception&) {
+    end = 0;
+  }
+  const std::string unit = text.substr(end);
+  const double scale = unit.empty() || unit == "s" ? 1 : unit == "m" ? 60 : unit == "h" ? 3600 : -1;
+  if (end == 0 || scale < 0 || v <= 0)
+    throw InputError("--soak", "bad duration \"" + text + "\" (e.g. 600, 600s, 10m, 1h)");
+  return v * scale;
+}
 
 double median(std::vector<double> v) {
   if (v.empty()) return 0;
@@ -110,6 +130,14 @@ std::vector<Sample> as_samples(const std::vector<float>& xyz, const pipeline::Su
 }
 
 int run_bench(BenchOptions o) {
+  if (o.daemon || !o.soak.empty()) {
+    DaemonBenchOptions& d = o.daemon_bench;
+    if (d.work.empty()) d.work = o.work;
+    if (!o.json.empty()) d.json = o.json;
+    if (o.soak.empty()) return run_daemon_bench(d);
+    d.soak_s = parse_duration(o.soak);
+    return run_soak(d);
+  }
   if (o.table1) {
     o.scenes = {"box", "pipe"};
     o.budgets = {500, 1000, 5000};
@@ -277,6 +305,20 @@ void add_bench_command(CLI::App& app, int& exit_code) {
   cmd->add_option("--json", o->json, "write every row as JSON");
   cmd->add_option("--work", o->work, "where prepared scenes are cached")->capture_default_str();
   cmd->add_option("--middlebury", o->middlebury, "Middlebury scenes directory")->capture_default_str();
+  auto& d = o->daemon_bench;
+  d.capture = STIPPLE_DATA_DIR "/captures/adirondack";
+  cmd->add_flag("--daemon", o->daemon,
+                "replay throughput of the whole stippled (all cores) against the matcher alone, latency p50/p99");
+  cmd->add_option("--soak", o->soak,
+                  "run stippled on a looped replay this long (600, 10m, 1h): RSS, p99, drops per window");
+  cmd->add_option("--capture", d.capture, "--daemon/--soak: capture replayed")->capture_default_str();
+  cmd->add_option("--budget", d.budget, "--daemon/--soak: samples per cloud")->capture_default_str();
+  cmd->add_option("--seconds", d.seconds, "--daemon: measured seconds")->capture_default_str();
+  cmd->add_option("--warmup", d.warmup_s, "--daemon/--soak: seconds before measuring")->capture_default_str();
+  cmd->add_option("--window", d.window_s, "--soak: seconds per reporting window")->capture_default_str();
+  cmd->add_option("--period", d.period_ms, "--soak: ms between pairs (0: as fast as stippled goes)")
+      ->capture_default_str();
+  cmd->add_option("--stippled", d.stippled, "--daemon/--soak: the stippled binary (default: beside stipple, or PATH)");
   cmd->callback([o, &exit_code] { exit_code = run_bench(*o); });
 }
 

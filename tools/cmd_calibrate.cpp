@@ -233,10 +233,12 @@ int run_calibrate(const CalibrateOptions& o) {
       used.push_back(name);
       std::cout << fmt::format("{}: {} + {} corners\n", name, l->size(), r->size());
     } else {
-      std::cout << fmt::format("{}: no {}x{} board in the {} image, skipped\n", name, board.width, board.height,
-                               !l && !r ? "left and right"
-                               : !l     ? "left"
-                                        : "right");
+      // Name each image without a board by its path, so that it can be looked at.
+      for (int s = 0; s < 2; ++s)
+        if (!(s == 0 ? l : r))
+          std::cout << fmt::format("{}: no {}x{} board found (the {} image of pair {}), pair skipped\n",
+                                   s == 0 ? p.left : p.right, board.width, board.height, s == 0 ? "left" : "right",
+                                   name);
     }
   }
   if (points[0].size() < 3)

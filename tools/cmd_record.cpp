@@ -111,9 +111,11 @@ int run_record(const RecordOptions& o) {
   } restore{old_mask};
 
   const config::Config cfg = config::load_config(o.config);
+  // The queue outlives the rig: on any way out, ~Rig stops the camera threads that
+  // push into it before it goes.
+  PairQueue queue(o.queue);
   drivers::Rig rig(cfg.rig_options);
   drivers::CaptureWriter writer(o.out, manifest_header(cfg, rig), rig.calibration());
-  PairQueue queue(o.queue);
   rig.start([&](FramePair&& p) { queue.push(std::move(p)); });
 
   const bool tty = ::isatty(STDERR_FILENO) != 0;

@@ -15,5 +15,6 @@ void add_analyze_command(CLI::App& app, int& exit_code);    // stipple analyze
 void add_bench_command(CLI::App& app, int& exit_code);      // stipple bench
 void add_record_command(CLI::App& app, int& exit_code);     // stipple record
 void add_calibrate_command(CLI::App& app, int& exit_code);  // stipple calibrate
+void add_keygen_command(CLI::App& app, int& exit_code);     // stipple keygen
 
 }  // namespace stipple::tools

@@ -24,6 +24,7 @@ int main(int argc, char** argv) {
   stipple::tools::add_bench_command(app, exit_code);
   stipple::tools::add_record_command(app, exit_code);
   stipple::tools::add_calibrate_command(app, exit_code);
+  stipple::tools::add_keygen_command(app, exit_code);
   app.parse_complete_callback([&] { stipple::setup_logging(log_level, "stipple"); });
   try {
     app.parse(argc, argv);

@@ -39,6 +39,12 @@ nlohmann::json parse(std::string_view text, const std::string& source) {
     std::string what = e.what();
     if (auto p = what.find("parse error"); p != std::string::npos) what = what.substr(p);
     throw InputError(source + ":" + std::to_string(line) + ":" + std::to_string(col), "invalid JSON (" + what + ")");
+  } catch (const nlohmann::json::exception& e) {
+    // Not a parse_error: a number beyond double's range ("1e999") is out_of_range.406,
+    // which carries no position (found by fuzz_calibration_message).
+    std::string what = e.what();
+    if (auto p = what.find("] "); p != std::string::npos) what = what.substr(p + 2);
+    throw InputError(source, "invalid JSON (" + what + ")");
   }
 }
 

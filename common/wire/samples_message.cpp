@@ -2,7 +2,9 @@
 
 #include <bit>
 #include <cstring>
+#include <limits>
 #include <nlohmann/json.hpp>
+#include <type_traits>
 
 #include "common/types/error.hpp"
 
@@ -23,14 +25,37 @@ constexpr FlagName kFlagNames[] = {
     {&CloudFlags::cancelled, "cancelled"},
 };
 
+// Whether `v` is an integer that T holds. nlohmann's get<integer>() static_casts any
+// number, which is undefined behaviour for a float out of range ("seq": 1e300, found
+// by fuzz_samples_message), so integer fields are checked here first.
+template <class T>
+bool holds_integer(const json& v) {
+  if (!v.is_number_integer()) return false;
+  if (v.is_number_unsigned()) return v.get<uint64_t>() <= static_cast<uint64_t>(std::numeric_limits<T>::max());
+  const int64_t i = v.get<int64_t>();
+  if constexpr (std::is_unsigned_v<T>)
+    return i >= 0;
+  else
+    return i >= static_cast<int64_t>(std::numeric_limits<T>::min()) &&
+           i <= static_cast<int64_t>(std::numeric_limits<T>::max());
+}
+
 template <class T>
 T field(const json& j, const char* key) {
   auto it = j.find(key);
-  if (it == j.end()) throw InputError(std::string("samples header: /") + key, "missing");
+  const std::string where = std::string("samples header: /") + key;
+  if (it == j.end()) throw InputError(where, "missing");
+  if constexpr (std::is_integral_v<T> && !std::is_same_v<T, bool>) {
+    if (!holds_integer<T>(*it)) throw InputError(where, "wrong type: " + it->dump());
+  } else if constexpr (std::is_same_v<T, std::map<std::string, uint64_t>>) {
+    if (!it->is_object()) throw InputError(where, "wrong type: " + it->dump());
+    for (const auto& item : *it)
+      if (!holds_integer<uint64_t>(item)) throw InputError(where, "wrong type: " + it->dump());
+  }
   try {
     return it->get<T>();
   } catch (const json::exception&) {
-    throw InputError(std::string("samples header: /") + key, "wrong type: " + it->dump());
+    throw InputError(where, "wrong type: " + it->dump());
   }
 }
 

@@ -27,7 +27,10 @@ Percentiles read_percentiles(ObjectReader r) {
 std::map<std::string, uint64_t> read_counters(ObjectReader& parent, const char* key) {
   ObjectReader r = parent.object(key);
   std::map<std::string, uint64_t> out;
-  for (const auto& [k, v] : parent.required<Json>(key).items()) out[k] = r.required<uint64_t>(k);
+  // A named copy: items() of the temporary that required<Json> returns would dangle
+  // once the range-for starts (found by fuzz_status_message).
+  const Json object = parent.required<Json>(key);
+  for (const auto& [k, v] : object.items()) out[k] = r.required<uint64_t>(k);
   return out;
 }
 
@@ -97,7 +100,8 @@ StatusReport decode_status(std::string_view topic, std::string_view body) {
   s.input_fps = r.required<double>("input_fps");
   s.latency_ms = read_percentiles(r.object("latency_ms"));
   ObjectReader stages = r.object("stages_ms");
-  for (const auto& [k, v] : r.required<Json>("stages_ms").items()) s.stages_ms[k] = read_percentiles(stages.object(k));
+  const Json stages_json = r.required<Json>("stages_ms");  // named: see read_counters
+  for (const auto& [k, v] : stages_json.items()) s.stages_ms[k] = read_percentiles(stages.object(k));
   for (ObjectReader q : r.objects("queues"))
     s.queues.push_back({q.required<std::string>("name"), q.required<uint64_t>("depth"), q.required<uint64_t>("bound"),
                         q.required<uint64_t>("max_depth")});

@@ -37,6 +37,13 @@ TEST(JsonReader, NegativeForUnsignedAndOverflow) {
   EXPECT_EQ(error_of([&] { r.required<int>("i"); }), "x.json: /i: out of range: 99999999999");
 }
 
+// Found by fuzzing (tests/fuzz/regressions/*/number-overflow-*): nlohmann throws
+// out_of_range, not parse_error, for a number beyond double's range.
+TEST(JsonReader, NumberBeyondDoubleIsAnInputError) {
+  EXPECT_EQ(error_of([] { parse(R"({"a": 1e999})", "x.json"); }),
+            "x.json: invalid JSON (number overflow parsing '1e999')");
+}
+
 TEST(JsonReader, UnknownKeysAreErrors) {
   const auto doc = parse(R"({"known": 1, "typo": 2})", "x.json");
   ObjectReader r(doc, "x.json");

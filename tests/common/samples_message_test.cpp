@@ -6,6 +6,7 @@
 #include <nlohmann/json.hpp>
 
 #include "common/types/error.hpp"
+#include "common/wire/status_message.hpp"
 
 namespace stipple::wire {
 namespace {
@@ -113,6 +114,32 @@ TEST(SamplesMessage, BadMessagesNameTheField) {
   j["count"] = 1u << 31;
   EXPECT_NE(error_of(m.topic, j.dump(), m.payload).find("does not hold count"), std::string::npos);
   EXPECT_NE(error_of(m.topic, "{not json", m.payload).find("samples header: not JSON"), std::string::npos);
+}
+
+// Found by fuzzing: a float in an integer field was cast (undefined behaviour).
+TEST(SamplesMessage, FloatsInIntegerFieldsAreInputErrors) {
+  const auto m = encode_samples(header(), two_samples());
+  for (const char* key : {"schema_version", "seq", "count"}) {
+    auto j = nlohmann::json::parse(m.header);
+    j[key] = -1.5e300;
+    EXPECT_EQ(error_of(m.topic, j.dump(), m.payload),
+              std::string("samples header: /") + key + ": wrong type: -1.5e+300");
+  }
+  auto j = nlohmann::json::parse(m.header);
+  j["counters"] = {{"dropped", 1e300}};
+  EXPECT_EQ(error_of(m.topic, j.dump(), m.payload), "samples header: /counters: wrong type: {\"dropped\":1e+300}");
+}
+
+// Found by fuzz_status_message: the counters and stages loops iterated items() of a
+// temporary (use after scope under ASan). A status with both round-trips.
+TEST(StatusMessage, RoundTripWithCountersAndStages) {
+  StatusReport s;
+  s.rig = "lab1";
+  s.state = "running";
+  s.stages_ms = {{"match", {30, 45, 40}}, {"sample", {5, 9, 40}}};
+  s.counters = {{"published", 50}, {"dropped", 2}};
+  s.cameras = {{"left", "replay:left", "streaming", {{"delivered", 52}}}};
+  EXPECT_EQ(decode_status(status_topic(s.rig), encode_status(s)), s);
 }
 
 }  // namespace

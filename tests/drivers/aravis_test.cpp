@@ -32,7 +32,9 @@ std::filesystem::path artl(const std::string& file) {
   return test::middlebury_dir("ArtL") / file;
 }
 cv::Mat gray(const std::string& file) {
-  return cv::imread(artl(file).string(), cv::IMREAD_GRAYSCALE);
+  cv::Mat gray;  // as fake_gv_camera --image converts it
+  cv::cvtColor(cv::imread(artl(file).string(), cv::IMREAD_COLOR), gray, cv::COLOR_BGR2GRAY);
+  return gray;
 }
 bool same(const cv::Mat& a, const cv::Mat& b) {
   return a.size() == b.size() && a.type() == b.type() && cv::countNonZero(a != b) == 0;
@@ -238,9 +240,10 @@ class AravisLoopback : public ::testing::Test {
 
 TEST_F(AravisLoopback, DeliversThePngPixelsExactly) {
   auto fake = left();
+  // Software-triggered tests run at 5 fps or less: on a loaded CI machine frames can
+  // arrive more than 50 ms after their trigger (see ReconnectsAfterTheCameraProcessRestarts).
   const cv::Mat expected = gray("im0.png");
-  AravisCamera camera(camera_by_id(fake->id()), fast_options(AravisAcquisition::SoftwareTrigger, 20), Side::Left,
-                      kArtL);
+  AravisCamera camera(camera_by_id(fake->id()), fast_options(AravisAcquisition::SoftwareTrigger, 5), Side::Left, kArtL);
   Inbox<Frame> inbox;
   const int64_t t0 = now_ns();
   camera.start([&](Frame&& f) { inbox.push(std::move(f)); });
@@ -459,7 +462,7 @@ TEST_F(AravisLoopback, ReconnectsAfterSigstopAndSigcont) {
 }
 
 TEST_F(AravisLoopback, AbsentAtStartUpIsRetriedNotFatal) {
-  AravisCamera camera(camera_by_id("Aravis-Fake-LEFT01"), fast_options(AravisAcquisition::SoftwareTrigger, 10),
+  AravisCamera camera(camera_by_id("Aravis-Fake-LEFT01"), fast_options(AravisAcquisition::SoftwareTrigger, 5),
                       Side::Left, kArtL);  // no simulator yet: no throw
   Inbox<Frame> inbox;
   camera.start([&](Frame&& f) { inbox.push(std::move(f)); });

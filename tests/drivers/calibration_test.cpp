@@ -122,6 +122,16 @@ TEST(Calibration, OpenCvErrorsNameTheField) {
             "/nonexistent.yml: cannot open calibration file");
 }
 
+// Found by fuzz_opencv_calibration: OpenCV allocated rows x cols (7.2 GB here) before
+// checking the data's length.
+TEST(Calibration, HugeDeclaredMatrixIsRefusedBeforeAllocating) {
+  const std::string yaml =
+      "%YAML:1.0\n---\nimage_width: 10\nimage_height: 10\n"
+      "M1: !!opencv-matrix\n   rows: 30000\n   cols: 30000\n   dt: d\n   data: [ 1.0 ]\n";
+  EXPECT_EQ(error_of([&] { parse_opencv_calibration(yaml, "c.yml"); }),
+            "c.yml: M1: rows must be in [0, 64], got 30000");
+}
+
 TEST(Calibration, WriteThenLoadRoundTrips) {
   test::TempDir tmp;
   const auto a = load_middlebury_calibration(test::middlebury_dir("Teddy") / "calib.txt");

@@ -1,14 +1,21 @@
 // stippled on a live rig: driver "aravis" on two GigE Vision simulators serving the
-// ArtL pair over loopback; a C++ subscriber must receive clouds of exactly N samples,
-// and SIGTERM must end the daemon with exit 0 within 2 s.
+// ArtL pair over loopback; a C++ subscriber must receive clouds of exactly N samples
+// whose depth agrees with the scene's ground truth, byte for byte the payloads that
+// replaying the scene itself gives for the same capture ids, and SIGTERM must end the
+// daemon with exit 0 within 2 s.
 #include <gtest/gtest.h>
 #include <signal.h>
 
+#include <algorithm>
 #include <chrono>
+#include <cmath>
+#include <functional>
+#include <map>
 #include <thread>
 #include <zmq.hpp>
 
 #include "common/wire/samples_message.hpp"
+#include "tests/pipeline/middlebury.hpp"
 #include "tests/support/test_support.hpp"
 
 namespace stipple {
@@ -23,6 +30,35 @@ bool wait_ready(test::Process& p) {
     std::this_thread::sleep_for(10ms);
   }
   return false;
+}
+
+// Clouds from `sub` until `n` arrived: capture id -> payload, checking each has N samples.
+std::map<uint64_t, std::string> receive(zmq::socket_t& sub, int n, uint64_t budget, const test::Process& daemon,
+                                        const std::function<void(const wire::DecodedSamples&)>& check = {}) {
+  std::map<uint64_t, std::string> payloads;
+  for (int k = 0; k < n; ++k) {
+    std::vector<zmq::message_t> parts;
+    zmq::message_t m;
+    do {
+      if (!sub.recv(m)) {
+        ADD_FAILURE() << "no cloud within the timeout; daemon log:\n" << daemon.err();
+        return payloads;
+      }
+      parts.push_back(std::move(m));
+    } while (sub.get(zmq::sockopt::rcvmore));
+    if (parts.size() != 3u) {
+      ADD_FAILURE() << parts.size() << " frames";
+      return payloads;
+    }
+    const auto d =
+        wire::decode_samples(parts[0].to_string_view(), parts[1].to_string_view(), parts[2].to_string_view());
+    EXPECT_EQ(d.header.budget, budget);
+    EXPECT_EQ(d.header.count, budget);
+    EXPECT_EQ(d.samples.size(), budget);
+    if (check) check(d);
+    payloads[d.header.capture_id] = parts[2].to_string();
+  }
+  return payloads;
 }
 
 TEST(DaemonAravis, PublishesExactlyNSamplesFromTwoSimulators) {
@@ -62,32 +98,52 @@ TEST(DaemonAravis, PublishesExactlyNSamplesFromTwoSimulators) {
   sub.connect(endpoint);
   test::Process daemon(STIPPLE_STIPPLED, {"--config", (tmp / "rig.json").string()}, tmp.path());
 
+  const test::Scene scene = test::load_scene("ArtL");
   uint64_t last_capture = 0;
-  for (int k = 0; k < 3; ++k) {
-    std::vector<zmq::message_t> parts;
-    zmq::message_t m;
-    do {
-      ASSERT_TRUE(sub.recv(m)) << "no cloud within 15 s; daemon log:\n" << daemon.err();
-      parts.push_back(std::move(m));
-    } while (sub.get(zmq::sockopt::rcvmore));
-    ASSERT_EQ(parts.size(), 3u);
-    const auto d =
-        wire::decode_samples(parts[0].to_string_view(), parts[1].to_string_view(), parts[2].to_string_view());
+  int clouds = 0;
+  const auto live = receive(sub, 3, kBudget, daemon, [&](const wire::DecodedSamples& d) {
     EXPECT_EQ(d.header.rig, "loopback");
-    EXPECT_EQ(d.header.budget, kBudget);
-    EXPECT_EQ(d.header.count, kBudget);
-    ASSERT_EQ(d.samples.size(), kBudget);
-    if (k) {
+    if (clouds++) {
       EXPECT_GT(d.header.capture_id, last_capture);
     }
     last_capture = d.header.capture_id;
-    for (const Sample& s : d.samples) ASSERT_TRUE(s.z > 1.0f && s.z < 4.0f) << s.z;  // ArtL lies 1.4-2.7 m away
-  }
+    // Depth against Middlebury's ground truth, as for the replayed scene.
+    std::vector<double> rel;
+    for (const Sample& smp : d.samples) {
+      const double z = test::gt_depth(scene, static_cast<int>(smp.u), static_cast<int>(smp.v));
+      if (std::isfinite(z)) rel.push_back(std::abs(smp.z - z) / z);
+    }
+    ASSERT_GT(rel.size(), kBudget * 7 / 10);
+    std::sort(rel.begin(), rel.end());
+    EXPECT_LT(rel[rel.size() / 2], 0.015);
+  });
   const auto t0 = std::chrono::steady_clock::now();
   daemon.signal(SIGTERM);
   EXPECT_EQ(daemon.wait(3s), 0) << daemon.err();
   EXPECT_LT(std::chrono::steady_clock::now() - t0, 2s);
   EXPECT_NE(daemon.err().find("frame failures 0"), std::string::npos) << daemon.err();
+
+  // The same scene replayed from its directory: the same payload for the same capture id
+  // (the sampler is seeded by capture id; the images are the same gray pixels).
+  const std::string replay_endpoint = "ipc://" + (tmp / "replay").string();
+  zmq::socket_t rsub(ctx, zmq::socket_type::sub);
+  rsub.set(zmq::sockopt::subscribe, "stipple/samples/");
+  rsub.set(zmq::sockopt::rcvtimeo, 15000);
+  rsub.connect(replay_endpoint);
+  test::Process replay(
+      STIPPLE_STIPPLED,
+      {"--replay", artl.string(), "--loop", "--budget", std::to_string(kBudget), "--publish", replay_endpoint},
+      tmp.path());
+  const auto replayed = receive(rsub, static_cast<int>(last_capture) + 2, kBudget, replay);
+  int compared = 0;
+  for (const auto& [id, payload] : live)
+    if (replayed.count(id)) {
+      ++compared;
+      EXPECT_TRUE(payload == replayed.at(id)) << "capture " << id << ": live and replayed payloads differ";
+    }
+  EXPECT_GE(compared, 2) << "capture ids live vs replayed did not overlap";
+  replay.signal(SIGTERM);
+  EXPECT_EQ(replay.wait(5s), 0) << replay.err();
 }
 
 }  // namespace

@@ -21,6 +21,7 @@
 #include <iostream>
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
 #include <string>
 
 namespace {
@@ -89,8 +90,11 @@ int main(int argc, char** argv) {
 
   Image image;
   if (!image_file.empty()) {
-    image.gray = cv::imread(image_file, cv::IMREAD_GRAYSCALE);
-    if (image.gray.empty()) usage(("cannot read image " + image_file).c_str());
+    // Converted as the replay driver converts a colour PNG (drivers/capture.cpp), so
+    // that a live rig on these simulators and a replay of the scene see the same pixels.
+    const cv::Mat colour = cv::imread(image_file, cv::IMREAD_COLOR);
+    if (colour.empty()) usage(("cannot read image " + image_file).c_str());
+    cv::cvtColor(colour, image.gray, cv::COLOR_BGR2GRAY);
     if (!width) width = image.gray.cols;
     if (!height) height = image.gray.rows;
   }

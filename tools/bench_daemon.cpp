@@ -3,12 +3,13 @@
 #include <fcntl.h>
 #include <fmt/format.h>
 #include <signal.h>
-#include <spawn.h>
+#include <sys/prctl.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
 #include <algorithm>
 #include <atomic>
+#include <cerrno>
 #include <chrono>
 #include <cmath>
 #include <cstring>
@@ -25,8 +26,6 @@
 #include "drivers/capture.hpp"
 #include "pipeline/match.hpp"
 #include "pipeline/rectify.hpp"
-
-extern char** environ;
 
 namespace stipple::tools {
 namespace {
@@ -52,13 +51,19 @@ class Daemon {
     std::vector<char*> argv{const_cast<char*>(program.c_str())};
     for (const auto& a : args) argv.push_back(const_cast<char*>(a.c_str()));
     argv.push_back(nullptr);
-    posix_spawn_file_actions_t fa;
-    posix_spawn_file_actions_init(&fa);
-    posix_spawn_file_actions_addopen(&fa, 1, log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-    posix_spawn_file_actions_adddup2(&fa, 1, 2);
-    const int rc = posix_spawnp(&pid_, program.c_str(), &fa, nullptr, argv.data(), environ);
-    posix_spawn_file_actions_destroy(&fa);
-    if (rc != 0) throw InputError(program, fmt::format("cannot start: {}", std::strerror(rc)));
+    const int fd = open(log.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+    if (fd < 0) throw InputError(log.string(), std::strerror(errno));
+    pid_ = fork();
+    if (pid_ == 0) {
+      // The daemon must not outlive the bench (Ctrl-C, timeout): SIGTERM when we die.
+      prctl(PR_SET_PDEATHSIG, SIGTERM);
+      dup2(fd, 1);
+      dup2(fd, 2);
+      execvp(program.c_str(), argv.data());
+      _exit(127);
+    }
+    close(fd);
+    if (pid_ < 0) throw InputError(program, fmt::format("cannot start: {}", std::strerror(errno)));
   }
   ~Daemon() { stop(); }
   // Resident set size in MiB, from /proc/<pid>/status.
@@ -218,11 +223,18 @@ double matcher_fps(const drivers::Capture& cap, int threads, double seconds) {
 
 int run_daemon_bench(const DaemonBenchOptions& o) {
   const drivers::Capture cap = drivers::open_capture(o.capture);
+  // The baseline: the matcher alone, one capture after another (OpenCV's own threads
+  // as in the daemon). The streaming runner overlaps every other stage with it, so the
+  // daemon should come close. Also shown: the matcher on as many streams as the
+  // runner has surface workers (what matching alone could do with every core).
   const int workers = static_cast<int>(std::clamp(std::thread::hardware_concurrency(), 1u, 2u));
-  std::cout << fmt::format("matcher alone ({} threads, as the runner's surface workers) on {} for {:.0f} s ...\n",
-                           workers, o.capture, o.seconds)
+  std::cout << fmt::format("matcher alone (rectify + SGBM, one stream) on {} for {:.0f} s ...\n", o.capture, o.seconds)
             << std::flush;
-  const double matcher = matcher_fps(cap, workers, o.seconds);
+  const double matcher = matcher_fps(cap, 1, o.seconds);
+  const double matcher_all = workers > 1 ? matcher_fps(cap, workers, o.seconds) : matcher;
+  std::cout << fmt::format("matcher alone: {:.2f} captures/s in one stream, {:.2f} in {} streams\n", matcher,
+                           matcher_all, workers)
+            << std::flush;
 
   Run run;
   start(run, o);
@@ -242,11 +254,11 @@ int run_daemon_bench(const DaemonBenchOptions& o) {
   const double daemon = static_cast<double>(clouds) / elapsed;
   const auto& st = run.sub->status;
   std::cout << fmt::format(
-                   "matcher alone {:.2f} captures/s; daemon {:.2f} clouds/s = {:.2f}x the matcher (target >= 0.8x); {} "
-                   "clouds, {} "
-                   "short of N; dropped {}; latency while saturated p50 {:.0f} ms, p99 {:.0f} ms (queueing included)\n",
-                   matcher, daemon, daemon / matcher, clouds, run.sub->short_clouds, counter(st, "dropped"),
-                   st.latency_ms.p50, st.latency_ms.p99)
+                   "daemon {:.2f} clouds/s = {:.2f}x the matcher alone (target >= 0.8x), {:.2f}x the matcher in {} "
+                   "streams; {} clouds, {} short of N; dropped {}; latency while saturated p50 {:.0f} ms, p99 {:.0f} "
+                   "ms (queueing included)\n",
+                   daemon, daemon / matcher, daemon / matcher_all, workers, clouds, run.sub->short_clouds,
+                   counter(st, "dropped"), st.latency_ms.p50, st.latency_ms.p99)
             << std::flush;
 
   // Latency as an operator sees it: the rig at half the daemon's throughput.
@@ -267,6 +279,7 @@ int run_daemon_bench(const DaemonBenchOptions& o) {
       counter(ps, "dropped"), exit_code, paced_exit);
   if (!o.json.empty())
     std::ofstream(o.json) << nlohmann::json{{"matcher_fps", matcher},
+                                            {"matcher_all_streams_fps", matcher_all},
                                             {"daemon_fps", daemon},
                                             {"ratio", daemon / matcher},
                                             {"saturated_latency_p50_ms", st.latency_ms.p50},

@@ -307,11 +307,15 @@ TEST(RigSyncSim, ConfiguredOffsetAcrossTheWrapAndInvalidIdZero) {
   opt.right_id_offset = 45 - 65535;  // the same offset, written the other way round
   Recorder rec;
   RigSynchronizer sync(opt, rec.sink());
-  auto frames = simulate(rig);
-  frames.insert(frames.begin() + 20, frame(Side::Left, 999, 0, 0));  // id 0: invalid on GigE
-  for (Frame f : frames) sync.push(std::move(f));
+  const auto frames = simulate(rig);
+  // (Pushed in the loop, not inserted: GCC 12 -O3 warns falsely on vector::insert here.)
+  for (size_t k = 0; k < frames.size(); ++k) {
+    if (k == 20) sync.push(frame(Side::Left, 999, 0, 0));  // id 0: invalid on GigE
+    Frame f = frames[k];
+    sync.push(std::move(f));
+  }
   sync.flush();
-  const Outcome o{sync.counters(), frames.size(), rec.pairs.size(), rec.mismatched()};
+  const Outcome o{sync.counters(), frames.size() + 1, rec.pairs.size(), rec.mismatched()};
   expect_sound(o);
   EXPECT_EQ(o.c.pairs, possible_pairs(rig));
   EXPECT_EQ(o.c.invalid_ids, 1u);

@@ -189,14 +189,17 @@ Spectrum power_spectrum(const std::vector<std::vector<cv::Point2d>>& sets, int m
     }
   }
   for (double& p : P) p /= static_cast<double>(sets.size());
-  // Rings of width 1 in |k|, plotted against |k| / sqrt(N).
+  // Rings of width 1 in |k|, plotted against |k| / sqrt(N). Ring 1 is left out: the
+  // taper sin^2(pi x) sin^2(pi y) has Fourier components only at k in {-1, 0, 1}^2, so
+  // the mean density (P(0) = N) leaks into |k| <= sqrt(2), ring 1, whatever the points'
+  // arrangement; from ring 2 on the estimate is free of it.
   const int rings = K;
   std::vector<double> sum(static_cast<size_t>(rings), 0), sum2(static_cast<size_t>(rings), 0);
   std::vector<int> count(static_cast<size_t>(rings), 0);
   for (int ky = -K; ky <= K; ++ky)
     for (int kx = -K; kx <= K; ++kx) {
       const auto ring = static_cast<int>(std::lround(std::hypot(kx, ky)));
-      if (ring < 1 || ring >= rings) continue;
+      if (ring < 2 || ring >= rings) continue;
       const double p = P[static_cast<size_t>((ky + K) * side + (kx + K))];
       sum[static_cast<size_t>(ring)] += p;
       sum2[static_cast<size_t>(ring)] += p * p;
@@ -207,7 +210,7 @@ Spectrum power_spectrum(const std::vector<std::vector<cv::Point2d>>& sets, int m
   const double k_hex = std::sqrt(2.0 * static_cast<double>(n_mean) / std::sqrt(3.0));
   double low = 0;
   int low_rings = 0;
-  for (int ring = 1; ring < rings; ++ring) {
+  for (int ring = 2; ring < rings; ++ring) {
     if (!count[static_cast<size_t>(ring)]) continue;
     const double mean = sum[static_cast<size_t>(ring)] / count[static_cast<size_t>(ring)];
     const double var = sum2[static_cast<size_t>(ring)] / count[static_cast<size_t>(ring)] - mean * mean;

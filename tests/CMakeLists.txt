@@ -33,7 +33,7 @@ stipple_test(drivers_test
   LIBS stipple::drivers opencv_calib3d opencv_imgcodecs
   LABELS unit)
 stipple_test(pipeline_test
-  SOURCES pipeline/match_triangulate_test.cpp pipeline/naive2d_test.cpp pipeline/geodesic_test.cpp pipeline/normals_classify_test.cpp pipeline/paper_sampler_test.cpp pipeline/fast_sampler_test.cpp pipeline/thinning_test.cpp
+  SOURCES pipeline/match_triangulate_test.cpp pipeline/naive2d_test.cpp pipeline/geodesic_test.cpp pipeline/normals_classify_test.cpp pipeline/paper_sampler_test.cpp pipeline/fast_sampler_test.cpp pipeline/thinning_test.cpp pipeline/spectrum_test.cpp
     pipeline/synth_features_test.cpp
   LIBS stipple::pipeline stipple::cli opencv_imgproc opencv_ximgproc nlohmann_json::nlohmann_json
   LABELS unit)

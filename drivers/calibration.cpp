@@ -5,6 +5,7 @@
 #include <map>
 #include <opencv2/calib3d.hpp>
 #include <opencv2/core/persistence.hpp>
+#include <optional>
 #include <sstream>
 
 #include "common/types/error.hpp"
@@ -170,6 +171,47 @@ void compute_rectification(StereoCalibration& c) {
   set_id(c);
 }
 
+namespace {
+
+// The 1-based line of a top-level YAML key whose value is an inline scalar and whose
+// next content line is indented, or of indented content before the first key, if any. Values that open a block on the
+// next lines (none, a !!tag, |, >) and flow collections ([ {) may be followed by indented lines.
+std::optional<size_t> scalar_followed_by_indent(std::string_view text) {
+  if (text.find_first_not_of(" \t\r\n") != std::string_view::npos &&
+      text.substr(text.find_first_not_of(" \t\r\n")).starts_with("<"))
+    return std::nullopt;          // XML
+  std::optional<size_t> pending;  // line of a top-level key with an inline scalar
+  bool seen_key = false;
+  size_t number = 0;
+  for (size_t pos = 0; pos <= text.size();) {
+    const size_t end = std::min(text.find('\n', pos), text.size());
+    const std::string_view line = text.substr(pos, end - pos);
+    pos = end + 1;
+    ++number;
+    const size_t first = line.find_first_not_of(" \t\r");
+    if (first == std::string_view::npos || line[first] == '#' || line[first] == '%' || line.starts_with("---") ||
+        line.starts_with("..."))
+      continue;
+    if (first > 0) {
+      if (pending) return pending;
+      if (!seen_key) return number;  // indented content before any key
+      continue;
+    }
+    seen_key = true;
+    pending.reset();
+    const size_t colon = line.find(": ");
+    if (colon == std::string_view::npos) continue;
+    const size_t v = line.find_first_not_of(" \t\r", colon + 1);
+    if (v == std::string_view::npos) continue;
+    const char c = line[v];
+    if (c == '!' || c == '|' || c == '>' || c == '[' || c == '{' || c == '#') continue;
+    pending = number;
+  }
+  return std::nullopt;
+}
+
+}  // namespace
+
 StereoCalibration parse_opencv_calibration(std::string_view text, const std::string& source) {
   // OpenCV 4.6's parsers read the text as a C string in places: a NUL byte makes its
   // XML parser read through a null pointer (found by fuzz_opencv_calibration). A
@@ -185,6 +227,14 @@ StereoCalibration parse_opencv_calibration(std::string_view text, const std::str
         text.find("</opencv_storage>", head_end) == std::string_view::npos)
       throw InputError(source, "not an OpenCV FileStorage document (XML without a header and <opencv_storage>)");
   }
+  // Its YAML parser can loop without end on a top-level key with a scalar value
+  // followed by indented lines ("D2: -3" then "   dt: d"; found by fuzz_opencv_calibration
+  // as a 726-byte input that hangs cv::FileStorage::open). That is not valid YAML, so
+  // it is refused before OpenCV sees it.
+  if (const auto line = scalar_followed_by_indent(text))
+    throw InputError(source, "line " + std::to_string(*line) +
+                                 ": indented lines after a key with a value on its line, or before any key (not "
+                                 "valid YAML)");
   cv::FileStorage fs;
   try {
     fs.open(std::string(text), cv::FileStorage::READ | cv::FileStorage::MEMORY);

@@ -107,6 +107,11 @@ TEST(Calibration, OpenCvErrorsNameTheField) {
   const std::string t = "!!opencv-matrix\n   rows: 3\n   cols: 1\n   dt: d\n   data: [-0.1, 0, 0]\n";
   const std::string good = head + "M1: " + m3 + "D1: " + d5 + "M2: " + m3 + "D2: " + d5 + "R: " + eye + "T: " + t;
   EXPECT_NO_THROW(parse_opencv_calibration(good, "c.yml"));
+  // A key with an inline value followed by indented lines (OpenCV 4.6's YAML parser can
+  // loop on such text: tests/fuzz/regressions/fuzz_opencv_calibration/timeout-*).
+  EXPECT_EQ(error_of([&] { parse_opencv_calibration(head + "D2: -3\n   dt: d\n" + "M1: " + m3, "c.yml"); }),
+            "c.yml: line 5: indented lines after a key with a value on its line, or before any key (not valid "
+            "YAML)");
   EXPECT_EQ(error_of([&] { parse_opencv_calibration(head + "M1: " + m3, "c.yml"); }), "c.yml: D1: missing");
   const std::string m2x2 = "!!opencv-matrix\n   rows: 2\n   cols: 2\n   dt: d\n   data: [1, 0, 0, 1]\n";
   EXPECT_EQ(error_of([&] { parse_opencv_calibration(head + "M1: " + m2x2, "c.yml"); }),

@@ -18,56 +18,35 @@ bool on(const cv::Mat& s, int u, int v) {
   return u >= 0 && v >= 0 && u < s.cols && v < s.rows && s.at<uint8_t>(v, u);
 }
 
-// T = sum N N^T over the cut-aware window: 6 channels xx xy xz yy yz zz. The column
-// pass runs on transposed data (see window_sum.hpp); the result stays transposed.
-cv::Mat tensor_sums_transposed(const cv::Mat& normals, const PoiGraph& g, int n, cv::Mat& poiT) {
-  const int w = g.width(), h = g.height();
+// Calls f(u, v, t) for every POI pixel with T = sum N N^T over its cut-aware window
+// (window_sum.hpp): t holds 6 channels xx xy xz yy yz zz.
+template <class F>
+void for_each_tensor(const cv::Mat& normals, const PoiGraph& g, int n, F&& f) {
+  const int w = g.width();
   constexpr int kC = 6;
-  cv::Mat hs(h, w, CV_32FC(kC));
-  cv::Mat down(h, w, CV_8UC1), poi(h, w, CV_8UC1);
   LinePrefix pre(w, kC);
-  for (int v = 0; v < h; ++v) {
+  std::vector<float> rs(static_cast<size_t>(w) * kC);
+  const auto row_values = [&](int v, double* x) {
     const auto* nv = normals.ptr<cv::Vec3f>(v);
     pre.reset();
     for (int u = 0; u < w; ++u) {
-      const double x = nv[u][0], y = nv[u][1], z = nv[u][2];
-      const double t[kC] = {x * x, x * y, x * z, y * y, y * z, z * z};
+      const double a = nv[u][0], b = nv[u][1], c = nv[u][2];
+      const double t[kC] = {a * a, a * b, a * c, b * b, b * c, c * c};
       pre.set(u, t);
-      poi.at<uint8_t>(v, u) = g.in_poi(v * w + u);
-      down.at<uint8_t>(v, u) = g.joined(v * w + u, 2);
     }
-    float* out = hs.ptr<float>(v);
-    std::fill(out, out + static_cast<size_t>(w) * kC, 0.0f);  // the column pass sums every cell
+    std::fill(rs.begin(), rs.end(), 0.0f);
     for_each_window_run(
         w, n, [&](int u) { return g.joined(v * w + u, 0); }, [&](int u) { return g.in_poi(v * w + u); },
         [&](int u, int lo, int hi) {
-          for (int c = 0; c < kC; ++c) out[static_cast<size_t>(u) * kC + c] = static_cast<float>(pre.sum(lo, hi, c));
+          for (int c = 0; c < kC; ++c) rs[static_cast<size_t>(u) * kC + c] = static_cast<float>(pre.sum(lo, hi, c));
         });
-  }
-  cv::Mat hsT, downT;
-  cv::transpose(hs, hsT);
-  cv::transpose(down, downT);
-  cv::transpose(poi, poiT);
-  cv::Mat T(w, h, CV_32FC(kC));  // read only at POI cells
-  LinePrefix col(h, kC);
-  for (int u = 0; u < w; ++u) {
-    const float* in = hsT.ptr<float>(u);
-    const uint8_t* jv = downT.ptr<uint8_t>(u);
-    const uint8_t* mv = poiT.ptr<uint8_t>(u);
-    col.reset();
-    for (int v = 0; v < h; ++v) {
-      double t[kC];
-      for (int c = 0; c < kC; ++c) t[c] = in[static_cast<size_t>(v) * kC + c];
-      col.set(v, t);
-    }
-    float* out = T.ptr<float>(u);
-    for_each_window_run(
-        h, n, [&](int v) { return jv[v] != 0; }, [&](int v) { return mv[v] != 0; },
-        [&](int v, int lo, int hi) {
-          for (int c = 0; c < kC; ++c) out[static_cast<size_t>(v) * kC + c] = static_cast<float>(col.sum(lo, hi, c));
-        });
-  }
-  return T;
+    for (size_t i = 0; i < rs.size(); ++i) x[i] = rs[i];
+  };
+  for_each_window_sum<kC>(g, n, row_values, [&](int u, int v, const double* lo, const double* hi) {
+    float t[kC];
+    for (int c = 0; c < kC; ++c) t[c] = static_cast<float>(hi[c] - lo[c]);
+    f(u, v, t);
+  });
 }
 
 // The least-squares meeting point of the straight lines through a junction's branches.
@@ -232,29 +211,15 @@ Classification classify_pixels(const cv::Mat& normals, const PoiGraph& g, const 
   CV_CheckEQ(normals.cols, g.width(), "");
   CV_CheckEQ(normals.rows, g.height(), "");
   const int w = g.width(), h = g.height();
-  cv::Mat poiT;
-  const cv::Mat T = tensor_sums_transposed(normals, g, o.window, poiT);
   Classification c;
-  // Eigenvalues in the transposed layout, then back.
-  cv::Mat eigenT(w, h, CV_32FC3);
-  cv::Mat hcT(w, h, CV_8UC1);
-  for (int u = 0; u < w; ++u) {
-    const float* t = T.ptr<float>(u);
-    const uint8_t* in = poiT.ptr<uint8_t>(u);
-    auto* e = eigenT.ptr<cv::Vec3f>(u);
-    auto* hc = hcT.ptr<uint8_t>(u);
-    for (int v = 0; v < h; ++v, t += 6) {
-      e[v] = cv::Vec3f(0, 0, 0);
-      hc[v] = 0;
-      if (!in[v]) continue;
-      const cv::Vec3d l = tensor_eigenvalues(t[0], t[1], t[2], t[3], t[4], t[5]);
-      const double l1 = l[0], l2 = l[1], l3 = l[2];
-      e[v] = cv::Vec3f(static_cast<float>(l1), static_cast<float>(l2), static_cast<float>(l3));
-      if (l1 > 0 && (l2 + l3) / l1 >= o.threshold) hc[v] = 255;
-    }
-  }
-  cv::transpose(eigenT, c.eigen);
-  cv::transpose(hcT, c.high_curvature);
+  c.eigen = cv::Mat(h, w, CV_32FC3, cv::Scalar::all(0));
+  c.high_curvature = cv::Mat::zeros(h, w, CV_8UC1);
+  for_each_tensor(normals, g, o.window, [&](int u, int v, const float* t) {
+    const cv::Vec3d l = tensor_eigenvalues(t[0], t[1], t[2], t[3], t[4], t[5]);
+    const double l1 = l[0], l2 = l[1], l3 = l[2];
+    c.eigen.at<cv::Vec3f>(v, u) = cv::Vec3f(static_cast<float>(l1), static_cast<float>(l2), static_cast<float>(l3));
+    if (l1 > 0 && (l2 + l3) / l1 >= o.threshold) c.high_curvature.at<uint8_t>(v, u) = 255;
+  });
   c.skeleton = zhang_suen_thinning(c.high_curvature);
   prune_spurs(c.skeleton, o.spur_length);
   c.classes = cv::Mat::zeros(h, w, CV_8UC1);

@@ -40,6 +40,7 @@ Surface Pipeline::surface(const FramePair& pair, StageTimes* times) const {
   timer.lap("match");
   // Cuts come from the matched disparity; normals and smoothing respect them.
   s.graph = PoiGraph(m.poi, m.disparity, options_.graph);
+  timer.lap("graph");
   Normals nrm = estimate_normals(m.disparity, s.graph, calibration_.Q, options_.normals);
   timer.lap("normals");
   Triangulation t = triangulate(nrm.disparity, m.poi, calibration_.Q);

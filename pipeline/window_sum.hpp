@@ -11,8 +11,10 @@
 // paths that wind around a cut are left out, which errs on the side of not mixing
 // surfaces.
 #include <algorithm>
-#include <opencv2/core/mat.hpp>
+#include <cstdint>
 #include <vector>
+
+#include "pipeline/poi_graph.hpp"
 
 namespace stipple::pipeline {
 
@@ -51,13 +53,47 @@ class LinePrefix {
   std::vector<double> s_;
 };
 
-// The column pass runs on transposed data, so that both passes read memory in order
-// (a column of a row-major image is one cache line per pixel). These masks, built
-// once per graph, say for the transposed image which cells take part and which are
-// joined to the next one in their (transposed) row.
-struct TransposedJoins {
-  cv::Mat member;  // CV_8UC1, W x H (transposed): POI
-  cv::Mat joined;  // CV_8UC1, W x H: joined to the pixel below in the original image
-};
+// Window sums of K channels for every POI pixel, streamed row by row. The row pass is
+// the caller's: row_values(v, x) fills x[u * K + c] (c < K) with cell u's row-run sums
+// lifted to the column pass's channels (zero for cells outside the POI). Column prefix
+// sums of those rows are kept in a ring 2n + 2 rows deep, enough for every window of
+// the row being emitted, so memory is O(w K n) instead of O(w h K) and every pass reads
+// memory in order. emit(u, v, a, b) gets pointers to K prefix values: the window sum of
+// channel c is b[c] - a[c].
+template <int K, class RowValues, class Emit>
+void for_each_window_sum(const PoiGraph& g, int n, RowValues&& row_values, Emit&& emit) {
+  const int w = g.width(), h = g.height();
+  const auto wk = static_cast<size_t>(w) * K;
+  // Rows of its column run each pixel reaches below itself (at most n), bottom up.
+  std::vector<uint16_t> below(static_cast<size_t>(w) * static_cast<size_t>(h));
+  for (int v = h - 1; v >= 0; --v)
+    for (int u = 0; u < w; ++u) {
+      const int p = v * w + u;
+      below[static_cast<size_t>(p)] =
+          v + 1 < h && g.joined(p, 2) ? static_cast<uint16_t>(std::min(n, below[static_cast<size_t>(p + w)] + 1)) : 0;
+    }
+  std::vector<int> above(static_cast<size_t>(w), 0);  // the same upwards, for the current row
+  const int slots = 2 * n + 2;
+  std::vector<double> prefix(static_cast<size_t>(slots) * wk), x(wk);
+  const auto row = [&](int r) { return prefix.data() + static_cast<size_t>(r % slots) * wk; };
+  std::fill(row(0), row(0) + wk, 0.0);
+  int computed = 0;  // prefix rows 0..computed are in the ring
+  for (int v = 0; v < h; ++v) {
+    for (; computed < std::min(h, v + n + 1); ++computed) {
+      row_values(computed, x.data());
+      const double* a = row(computed);
+      double* b = row(computed + 1);
+      for (size_t i = 0; i < wk; ++i) b[i] = a[i] + x[i];
+    }
+    for (int u = 0; u < w; ++u) {
+      const int p = v * w + u;
+      int& up = above[static_cast<size_t>(u)];
+      up = v > 0 && g.joined(p - w, 2) ? std::min(n, up + 1) : 0;
+      if (!g.in_poi(p)) continue;
+      const auto off = static_cast<size_t>(u) * K;
+      emit(u, v, row(v - up) + off, row(v + below[static_cast<size_t>(p)] + 1) + off);
+    }
+  }
+}
 
 }  // namespace stipple::pipeline

@@ -165,21 +165,25 @@ int run_bench(BenchOptions o) {
     const pipeline::Pipeline pl(cap.calibration, pipeline::PipelineOptions{});
     std::map<std::string, std::vector<double>> stage_runs;
     pipeline::Surface surface;
-    for (int r = 0; r < o.runs; ++r) {
+    // One warm-up run first (not counted): a daemon runs warm, with its caches, its
+    // heap and OpenCV's buffers already there.
+    for (int r = -1; r < o.runs; ++r) {
       pipeline::StageTimes t;
       surface = pl.surface(pair, &t);
-      for (const auto& [k, ms] : t) stage_runs[k].push_back(ms);
+      if (r >= 0)
+        for (const auto& [k, ms] : t) stage_runs[k].push_back(ms);
     }
     std::map<std::string, double> stages;
     for (const auto& [k, v] : stage_runs) stages[k] = median(v);
     stages_json[name] = stages;
-    const double classify_ms = stages["normals"] + stages["classify"];
+    // Classification: everything from the matched disparity to the pixel classes.
+    const double classify_ms = stages["graph"] + stages["normals"] + stages["classify"];
     std::cout << fmt::format(
-                     "{}: {}x{}, POI {} px; median of {}: match {:.0f} ms, normals {:.0f} ms, triangulate {:.0f} ms, "
-                     "classify {:.0f} ms\n",
+                     "{}: {}x{}, POI {} px; median of {}: match {:.0f} ms, graph {:.0f} ms, normals {:.0f} ms, "
+                     "triangulate {:.0f} ms, classify {:.0f} ms\n",
                      name, cap.calibration.image_size.width, cap.calibration.image_size.height,
-                     cv::countNonZero(surface.poi), o.runs, stages["match"], stages["normals"], stages["triangulate"],
-                     stages["classify"])
+                     cv::countNonZero(surface.poi), o.runs, stages["match"], stages["graph"], stages["normals"],
+                     stages["triangulate"], stages["classify"])
               << std::flush;
     std::optional<PlaneFrame> plane;
     if (drivers::has_ground_truth(dir)) plane = wall_plane(drivers::read_ground_truth(dir).scene);

@@ -54,7 +54,7 @@ int run_sample(const SampleOptions& o, const CLI::App& cmd) {
   cloud.stages_ms = times;
 
   double total = 0;
-  for (const char* stage : {"rectify", "match", "normals", "triangulate", "classify", "sample"}) {
+  for (const char* stage : {"rectify", "match", "graph", "normals", "triangulate", "classify", "sample"}) {
     if (!times.contains(stage)) continue;
     std::cout << fmt::format("{:<12} {:9.1f} ms\n", stage, times.at(stage));
     total += times.at(stage);

@@ -11,6 +11,7 @@
 #include "pipeline/normals.hpp"
 #include "pipeline/radius.hpp"
 #include "pipeline/triangulate.hpp"
+#include "pipeline/window_sum.hpp"
 
 namespace stipple::pipeline {
 namespace {
@@ -176,6 +177,75 @@ TEST(Radius, EquationsTwoAndThree) {
   EXPECT_EQ(f.at<float>(0, 2), 1.0f);
   const cv::Mat u = relative_radius(poi, cls, eig, {}, true);
   EXPECT_EQ(cv::countNonZero(u != 1.0f), 0);
+}
+
+// The streamed window sums against their definition, by brute force: for POI pixel
+// (u, v), every pixel reached by going along its column (joined edges, at most n rows)
+// and then along that row (joined edges, at most n columns). A random POI with holes
+// and disparity steps that cut edges; several window sizes.
+TEST(WindowSum, EqualsTheLShapedReachableWindowByBruteForce) {
+  const int w = 37, h = 29;
+  cv::RNG rng(7);
+  cv::Mat poi(h, w, CV_8UC1), d(h, w, CV_32FC1), value(h, w, CV_32FC1);
+  for (int v = 0; v < h; ++v)
+    for (int u = 0; u < w; ++u) {
+      poi.at<uint8_t>(v, u) = rng.uniform(0, 100) < 85 ? 255 : 0;
+      d.at<float>(v, u) = 20.0f + (u > 20 ? 5.0f : 0.0f) + (v % 9 == 0 ? 3.0f : 0.0f);  // steps: cuts
+      value.at<float>(v, u) = static_cast<float>(rng.uniform(-4, 5));
+    }
+  const PoiGraph g(poi, d, {});
+  size_t cut = 0;
+  for (int p = 0; p < w * h; ++p) cut += g.in_poi(p) && p % w + 1 < w && g.in_poi(p + 1) && !g.joined(p, 0);
+  ASSERT_GT(cut, 10u);  // the steps really cut
+  for (int n : {1, 2, 5}) {
+    // Brute force.
+    // Steps from (u, v) towards (du, dv) along joined edges, at most `limit`.
+    const auto run = [&](int u, int v, int du, int dv, int limit) {
+      int k = 0;
+      for (; k < limit; ++k) {
+        const int u1 = u + du * k, v1 = v + dv * k, u2 = u1 + du, v2 = v1 + dv;
+        if (u2 < 0 || v2 < 0 || u2 >= w || v2 >= h) break;
+        // The pair's forward edge: from its left (dir 0: right) or upper (dir 2: down) pixel.
+        if (!g.joined(std::min(v1, v2) * w + std::min(u1, u2), du ? 0 : 2)) break;
+      }
+      return k;
+    };
+    cv::Mat expect(h, w, CV_64FC2, cv::Scalar::all(0));
+    for (int v = 0; v < h; ++v)
+      for (int u = 0; u < w; ++u) {
+        if (!g.in_poi(v * w + u)) continue;
+        cv::Vec2d sum(0, 0);
+        for (int v2 = v - run(u, v, 0, -1, n); v2 <= v + run(u, v, 0, 1, n); ++v2)
+          for (int u2 = u - run(u, v2, -1, 0, n); u2 <= u + run(u, v2, 1, 0, n); ++u2)
+            sum += cv::Vec2d(1.0, value.at<float>(v2, u2));
+        expect.at<cv::Vec2d>(v, u) = sum;
+      }
+    // Streamed: the row pass as the callers write it.
+    LinePrefix pre(w, 2);
+    const auto row_values = [&](int v, double* x) {
+      pre.reset();
+      for (int u = 0; u < w; ++u) {
+        const bool in = g.in_poi(v * w + u);
+        const double m[2] = {in ? 1.0 : 0.0, in ? value.at<float>(v, u) : 0.0};
+        pre.set(u, m);
+      }
+      std::fill(x, x + 2 * w, 0.0);
+      for_each_window_run(
+          w, n, [&](int u) { return g.joined(v * w + u, 0); }, [&](int u) { return g.in_poi(v * w + u); },
+          [&](int u, int lo, int hi) {
+            x[2 * u] = pre.sum(lo, hi, 0);
+            x[2 * u + 1] = pre.sum(lo, hi, 1);
+          });
+    };
+    int emitted = 0;
+    for_each_window_sum<2>(g, n, row_values, [&](int u, int v, const double* lo, const double* hi) {
+      ++emitted;
+      ASSERT_TRUE(g.in_poi(v * w + u));
+      EXPECT_EQ(hi[0] - lo[0], expect.at<cv::Vec2d>(v, u)[0]) << "count at " << u << "," << v << " n " << n;
+      EXPECT_EQ(hi[1] - lo[1], expect.at<cv::Vec2d>(v, u)[1]) << "sum at " << u << "," << v << " n " << n;
+    });
+    EXPECT_EQ(emitted, cv::countNonZero(poi));
+  }
 }
 
 }  // namespace

@@ -125,7 +125,7 @@ PairRatios radius_ratios(const std::vector<Sample>& samples, const PoiGraph& g) 
   float r_max = 0;
   for (size_t i = 0; i < samples.size(); ++i) {
     at[static_cast<size_t>(static_cast<int>(samples[i].v) * w + static_cast<int>(samples[i].u))] = static_cast<int>(i);
-    r_max = std::max(r_max, samples[i].radius);
+    r_max = std::max(r_max, +samples[i].radius);  // + copies: Sample is packed, no references to members
   }
   GeodesicSearch search(g);
   std::vector<double> ratios;

@@ -8,6 +8,7 @@
 #include <zmq.hpp>
 
 #include "common/types/error.hpp"
+#include "common/wire/curve_keys.hpp"
 #include "common/wire/samples_message.hpp"
 #include "tools/commands.hpp"
 #include "tools/ply.hpp"
@@ -26,6 +27,8 @@ struct SubOptions {
   uint64_t count = 0;
   double timeout_s = 0;
   bool quiet = false;
+  std::string curve_key;     // the client's secret certificate (stipple keygen NAME: NAME.key_secret)
+  std::string curve_server;  // the server's public certificate or key file
 };
 
 int run_sub(const SubOptions& o) {
@@ -36,6 +39,14 @@ int run_sub(const SubOptions& o) {
   zmq::socket_t sub(ctx, zmq::socket_type::sub);
   sub.set(zmq::sockopt::linger, 0);
   sub.set(zmq::sockopt::subscribe, std::string(wire::kSamplesTopicPrefix));
+  if (!o.curve_key.empty()) {
+    // A CURVE client: stippled lets it in only if its public key is on the allow-list;
+    // otherwise the handshake fails and nothing ever arrives (see --timeout).
+    const wire::CurveKeyPair client = wire::read_curve_secret(o.curve_key);
+    sub.set(zmq::sockopt::curve_serverkey, wire::read_curve_public(o.curve_server));
+    sub.set(zmq::sockopt::curve_publickey, client.public_key);
+    sub.set(zmq::sockopt::curve_secretkey, client.secret_key);
+  }
   for (const auto& ep : o.endpoints) {
     try {
       sub.connect(ep);
@@ -97,8 +108,9 @@ int run_sub(const SubOptions& o) {
     if (!o.quiet) {
       float zmin = 0, zmax = 0;
       for (size_t i = 0; i < d.samples.size(); ++i) {
-        zmin = i ? std::min(zmin, d.samples[i].z) : d.samples[i].z;
-        zmax = i ? std::max(zmax, d.samples[i].z) : d.samples[i].z;
+        const float z = d.samples[i].z;  // a copy: Sample is packed, no references to members
+        zmin = i ? std::min(zmin, z) : z;
+        zmax = i ? std::max(zmax, z) : z;
       }
       std::string flags;
       if (h.flags.budget_clamped) flags += " budget_clamped";
@@ -129,6 +141,15 @@ void add_sub_command(CLI::App& app, int& exit_code) {
   cmd->add_option("--timeout", o->timeout_s,
                   "exit 1 if no cloud arrived for this many seconds in all (0: wait forever)");
   cmd->add_flag("-q,--quiet", o->quiet, "no line per cloud");
+  auto* key = cmd->add_option("--curve-key", o->curve_key,
+                              "CURVE: this client's secret certificate (stipple keygen NAME writes NAME.key_secret); "
+                              "its public key must be on stippled's allow-list");
+  auto* server = cmd->add_option("--server-key", o->curve_server,
+                                 "CURVE: stippled's public certificate (the server's NAME.key) or key file");
+  key->needs(server);
+  server->needs(key);
+  key->check(CLI::ExistingFile);
+  server->check(CLI::ExistingFile);
   cmd->callback([o, &exit_code] { exit_code = run_sub(*o); });
 }
 

@@ -53,7 +53,7 @@ class Daemon {
  public:
   Daemon(const TempDir& tmp, const Json& config, const std::vector<std::string>& env = {},
          const std::vector<std::string>& extra_args = {})
-      : tmp_(tmp), config_file_(tmp / "stippled.json") {
+      : config_file_(tmp / "stippled.json") {
     write_config(config);
     publish_ = config["publish"]["endpoint"].get<std::string>();
     control_ = config["control"]["endpoint"].get<std::string>();
@@ -119,7 +119,6 @@ class Daemon {
   zmq::context_t& context() { return ctx_; }
 
  private:
-  const TempDir& tmp_;
   std::filesystem::path config_file_;
   std::string publish_, control_;
   zmq::context_t ctx_{1};

@@ -583,6 +583,24 @@ TEST(ServiceCurve, AnAllowedKeyReceivesAnUnknownKeyNothing) {
   }
   EXPECT_FALSE(recv_parts(bad, 2s)) << "the unknown key received a message";
   EXPECT_FALSE(recv_parts(plain, 100ms)) << "a client without CURVE received a message";
+  // stipple sub as a CURVE client: the allowed key writes clouds, the stranger times out.
+  std::string out, err;
+  EXPECT_EQ(run(kStipple,
+                {"sub", d.publish(), "--count", "1", "--timeout", "60", "--curve-key",
+                 (keys / "client.key_secret").string(), "--server-key", (keys / "server.key").string()},
+                &out, &err),
+            0)
+      << out << err;
+  EXPECT_NE(out.find("1500/1500 samples"), std::string::npos) << out;
+  EXPECT_EQ(run(kStipple,
+                {"sub", d.publish(), "--count", "1", "--timeout", "3", "--curve-key",
+                 (keys / "stranger.key_secret").string(), "--server-key", (keys / "server.key").string()},
+                &out, &err),
+            1)
+      << out << err;
+  EXPECT_NE(err.find("timed out"), std::string::npos) << err;
+  EXPECT_NE(run(kStipple, {"sub", d.publish(), "--curve-key", (keys / "client.key_secret").string()}, &out, &err), 0);
+  EXPECT_NE(err.find("server-key"), std::string::npos) << err;
   const auto after = d.request_raw(R"({"cmd": "stats"})", 30s, with(client));
   ASSERT_TRUE(after);
   EXPECT_GE((*after)["stats"]["zap"]["refused"].get<uint64_t>(), 2u) << after->dump();

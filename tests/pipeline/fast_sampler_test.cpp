@@ -103,7 +103,8 @@ TEST_P(FastScene, MultiResolutionGeodesicsWithinFivePercent) {
     d[static_cast<size_t>(node)] = 0;
     q.emplace(0.0f, node);
     while (!q.empty()) {
-      const auto [dd, x] = q.top();
+      const float dd = q.top().first;  // not a structured binding: clang 14 cannot capture those
+      const int x = q.top().second;
       q.pop();
       if (dd > d[static_cast<size_t>(x)]) continue;
       if (dd > 0.06f) break;

@@ -63,8 +63,8 @@ TEST_P(Naive2dScene, ExactlyNWithImagePlaneRhoAtLeastHalf) {
   for (const Sample& smp : c.samples) {
     const int u = static_cast<int>(smp.u), v = static_cast<int>(smp.v);
     ASSERT_EQ(s.poi.at<uint8_t>(v, u), 255) << "samples lie on POI pixels";
-    EXPECT_EQ(smp.z, s.points.at<cv::Vec3f>(v, u)[2]);
-    EXPECT_GT(smp.radius, 0);
+    EXPECT_EQ(+smp.z, s.points.at<cv::Vec3f>(v, u)[2]);
+    EXPECT_GT(+smp.radius, 0);  // +: copies (Sample is packed)
   }
 }
 

@@ -260,6 +260,15 @@ int run_daemon_bench(const DaemonBenchOptions& o) {
                    daemon, daemon / matcher, daemon / matcher_all, workers, clouds, run.sub->short_clouds,
                    counter(st, "dropped"), st.latency_ms.p50, st.latency_ms.p99)
             << std::flush;
+  // Where the time goes: the daemon's per-stage medians (wall time while the stages
+  // share the cores, so they add up to more than one capture's period).
+  std::string stages;
+  nlohmann::json stages_json = nlohmann::json::object();
+  for (const auto& [name, p] : st.stages_ms) {
+    stages += fmt::format(" {} {:.1f}", name, p.p50);
+    stages_json[name] = p.p50;
+  }
+  std::cout << "daemon stage medians, ms:" << stages << "\n";
 
   // Latency as an operator sees it: the rig at half the daemon's throughput.
   const int period_ms = static_cast<int>(std::lround(1000.0 / (0.5 * daemon)));
@@ -289,6 +298,7 @@ int run_daemon_bench(const DaemonBenchOptions& o) {
                                             {"latency_p99_ms", ps.latency_ms.p99},
                                             {"clouds", clouds},
                                             {"short_clouds", run.sub->short_clouds + paced.sub->short_clouds},
+                                            {"stages_p50_ms", stages_json},
                                             {"budget", o.budget}}
                                  .dump(2)
                           << "\n";

@@ -1,5 +1,6 @@
 #include "pipeline/classify.hpp"
 
+#include <memory>
 #include <opencv2/core.hpp>
 #include <optional>
 
@@ -57,9 +58,12 @@ void for_each_tensor(const cv::Mat& normals, const PoiGraph& g, int n, F&& f) {
 constexpr int kBranchNear = 8, kBranchFar = 40;
 // Breadth-first search state along the skeleton, reused across junctions (stamped).
 struct BranchWalk {
-  std::vector<int> stamp, dist, branch;
+  // dist and branch are read only where stamped: left uninitialised (no image-sized
+  // memset per capture).
+  std::vector<int> stamp;
+  std::unique_ptr<int[]> dist, branch;
   int now = 0;
-  explicit BranchWalk(size_t cells) : stamp(cells, 0), dist(cells), branch(cells) {}
+  explicit BranchWalk(size_t cells) : stamp(cells, 0), dist(new int[cells]), branch(new int[cells]) {}
 };
 
 std::optional<cv::Point> branch_meeting_point(const cv::Mat& skel, const std::vector<cv::Point>& cluster, int max_move,
@@ -233,7 +237,7 @@ Classification classify_pixels(const cv::Mat& normals, const PoiGraph& g, const 
   // Each cluster of junction pixels (within 2 px) becomes one corner, where its
   // branches meet.
   std::vector<char> done(junctions.size(), 0);
-  BranchWalk walk(static_cast<size_t>(w) * static_cast<size_t>(h));
+  std::unique_ptr<BranchWalk> walk;  // only when there are junctions
   for (size_t i = 0; i < junctions.size(); ++i) {
     if (done[i]) continue;
     std::vector<cv::Point> cluster;
@@ -243,7 +247,8 @@ Classification classify_pixels(const cv::Mat& normals, const PoiGraph& g, const 
         done[j] = 1;
         cluster.push_back(junctions[j]);
       }
-    if (const auto corner = branch_meeting_point(c.skeleton, cluster, o.corner_search, c.high_curvature, walk))
+    if (!walk) walk = std::make_unique<BranchWalk>(static_cast<size_t>(w) * static_cast<size_t>(h));
+    if (const auto corner = branch_meeting_point(c.skeleton, cluster, o.corner_search, c.high_curvature, *walk))
       c.classes.at<uint8_t>(*corner) = static_cast<uint8_t>(PixelClass::Corner);
   }
   return c;

@@ -424,10 +424,14 @@ TEST(ServiceSubscribers, StalledSubscriberStallsNobody) {
   const Json status = d.request({{"cmd", "status"}});
   for (const auto& q : status["status"]["queues"]) EXPECT_LE(q["depth"], q["bound"]) << q.dump();
   // Without a bound the stalled subscriber's share would pile up: kClouds clouds.
+  // Not under AddressSanitizer: its quarantine keeps freed memory out of reuse (up to
+  // 256 MB), so RSS grows whatever the queues do; the ci phase checks this bound.
   const uint64_t rss1 = st["rss_bytes"];
   const int64_t growth = static_cast<int64_t>(rss1) - static_cast<int64_t>(rss0);
-  EXPECT_LT(growth, static_cast<int64_t>(cloud_bytes * kClouds / 2))
-      << "RSS " << rss0 << " -> " << rss1 << " over " << kClouds << " clouds of " << cloud_bytes << " bytes";
+  if (!test::kAddressSanitizer) {
+    EXPECT_LT(growth, static_cast<int64_t>(cloud_bytes * kClouds / 2))
+        << "RSS " << rss0 << " -> " << rss1 << " over " << kClouds << " clouds of " << cloud_bytes << " bytes";
+  }
 
   const auto t0 = std::chrono::steady_clock::now();
   EXPECT_EQ(d.stop(SIGTERM, 5s), 0) << d.log();

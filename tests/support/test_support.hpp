@@ -11,6 +11,20 @@
 
 namespace stipple::test {
 
+// Whether this build runs under AddressSanitizer (clang's and GCC's spellings): memory
+// figures such as RSS mean little there.
+#if defined(__SANITIZE_ADDRESS__)
+inline constexpr bool kAddressSanitizer = true;
+#elif defined(__has_feature)
+#if __has_feature(address_sanitizer)
+inline constexpr bool kAddressSanitizer = true;
+#else
+inline constexpr bool kAddressSanitizer = false;
+#endif
+#else
+inline constexpr bool kAddressSanitizer = false;
+#endif
+
 std::filesystem::path data_dir();  // tests/data
 std::filesystem::path middlebury_dir(const std::string& scene);
 std::vector<std::string> middlebury_scenes();  // every scene under tests/data/middlebury

@@ -110,7 +110,16 @@ TEST_F(DaemonReplay, StippleSubWritesPlyFiles) {
 }
 
 TEST_F(DaemonReplay, SigintAndSigtermExitZeroPromptly) {
-  std::this_thread::sleep_for(std::chrono::milliseconds(800));
+  // Signal once a cloud is out, so that the handlers are surely installed (a fixed
+  // sleep raced the slower start-up of a sanitized build).
+  zmq::context_t ctx(1);
+  zmq::socket_t sub(ctx, zmq::socket_type::sub);
+  sub.set(zmq::sockopt::subscribe, "stipple/samples/");
+  sub.set(zmq::sockopt::rcvtimeo, 20000);
+  sub.set(zmq::sockopt::linger, 0);
+  sub.connect(endpoint_);
+  zmq::message_t first;
+  ASSERT_TRUE(sub.recv(first)) << "no cloud within 20 s; daemon log:\n" << daemon_->err();
   ASSERT_TRUE(daemon_->running()) << daemon_->err();
   const auto t0 = std::chrono::steady_clock::now();
   daemon_->signal(SIGINT);

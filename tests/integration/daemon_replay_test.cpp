@@ -37,18 +37,24 @@ class DaemonReplay : public ::testing::Test {
       EXPECT_EQ(daemon_->wait(std::chrono::seconds(5)), 0) << daemon_->err();
     }
   }
+  // A subscriber to the daemon's clouds, waiting at most 20 s per receive.
+  zmq::socket_t subscribe() {
+    zmq::socket_t sub(ctx_, zmq::socket_type::sub);
+    sub.set(zmq::sockopt::subscribe, "stipple/samples/");
+    sub.set(zmq::sockopt::rcvtimeo, 20000);
+    sub.set(zmq::sockopt::linger, 0);
+    sub.connect(endpoint_);
+    return sub;
+  }
   test::TempDir tmp_;
   std::string endpoint_;
   std::unique_ptr<test::Process> daemon_;
+  zmq::context_t ctx_{1};
 };
 
 TEST_F(DaemonReplay, CppSubscriberGetsExactlyNWithTrueDepth) {
   const test::Scene scene = test::load_scene("Adirondack");
-  zmq::context_t ctx(1);
-  zmq::socket_t sub(ctx, zmq::socket_type::sub);
-  sub.set(zmq::sockopt::subscribe, "stipple/samples/");
-  sub.set(zmq::sockopt::rcvtimeo, 20000);
-  sub.connect(endpoint_);
+  zmq::socket_t sub = subscribe();
   uint64_t last_seq = 0;
   for (int k = 0; k < 3; ++k) {
     std::vector<zmq::message_t> parts;
@@ -112,12 +118,7 @@ TEST_F(DaemonReplay, StippleSubWritesPlyFiles) {
 TEST_F(DaemonReplay, SigintAndSigtermExitZeroPromptly) {
   // Signal once a cloud is out, so that the handlers are surely installed (a fixed
   // sleep raced the slower start-up of a sanitized build).
-  zmq::context_t ctx(1);
-  zmq::socket_t sub(ctx, zmq::socket_type::sub);
-  sub.set(zmq::sockopt::subscribe, "stipple/samples/");
-  sub.set(zmq::sockopt::rcvtimeo, 20000);
-  sub.set(zmq::sockopt::linger, 0);
-  sub.connect(endpoint_);
+  zmq::socket_t sub = subscribe();
   zmq::message_t first;
   ASSERT_TRUE(sub.recv(first)) << "no cloud within 20 s; daemon log:\n" << daemon_->err();
   ASSERT_TRUE(daemon_->running()) << daemon_->err();

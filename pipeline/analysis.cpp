@@ -95,22 +95,36 @@ Spacing geodesic_spacing(const std::vector<Sample>& samples, const PoiGraph& g, 
   const size_t n = samples.size();
   if (n < 2) return {};
   const int w = g.width();
-  std::vector<int> at(static_cast<size_t>(w) * g.height(), -1);
-  for (size_t i = 0; i < n; ++i)
-    at[static_cast<size_t>(static_cast<int>(samples[i].v) * w + static_cast<int>(samples[i].u))] = static_cast<int>(i);
+  auto pixel = [&](size_t i) { return static_cast<int>(samples[i].v) * w + static_cast<int>(samples[i].u); };
+  // Samples by pixel (a list per pixel: a method that does not sample pixels, such as
+  // Open3D's, can put two in one).
+  std::vector<int> head(static_cast<size_t>(w) * g.height(), -1), next(n, -1);
+  for (size_t i = 0; i < n; ++i) {
+    auto& h = head[static_cast<size_t>(pixel(i))];
+    next[i] = h;
+    h = static_cast<int>(i);
+  }
+  auto euclidean = [&](size_t i, size_t j) {
+    const Sample &a = samples[i], &b = samples[j];
+    return std::sqrt(double(a.x - b.x) * (a.x - b.x) + double(a.y - b.y) * (a.y - b.y) +
+                     double(a.z - b.z) * (a.z - b.z));
+  };
   const auto limit = static_cast<float>(reach * hexagonal_spacing(area, n));
   GeodesicSearch search(g);
   std::vector<double> nn;
   nn.reserve(n);
   for (size_t i = 0; i < n; ++i) {
-    const int p = static_cast<int>(samples[i].v) * w + static_cast<int>(samples[i].u);
     double best = INFINITY;
-    search.run(p, limit, [&](int q, float d) {
-      const int j = at[static_cast<size_t>(q)];
-      if (j >= 0 && static_cast<size_t>(j) != i) {
-        best = d;
-        return false;  // Dijkstra: the first sample reached is the nearest
-      }
+    // The distance of two samples: the graph's between their pixels, but never less
+    // than the straight line between their points (a geodesic cannot be shorter). For
+    // samples on their pixels' points the graph's is the larger anyway; for samples
+    // snapped to pixels it keeps two in one pixel from measuring 0. Dijkstra order:
+    // once the graph distance passes the best, nothing nearer is left.
+    search.run(pixel(i), limit, [&](int q, float d) {
+      if (d >= best) return false;
+      for (int j = head[static_cast<size_t>(q)]; j >= 0; j = next[static_cast<size_t>(j)])
+        if (static_cast<size_t>(j) != i)
+          best = std::min(best, std::max<double>(d, euclidean(i, static_cast<size_t>(j))));
       return true;
     });
     if (std::isfinite(best)) nn.push_back(best);  // isolated samples (alone on their piece) have no neighbour

@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include "pipeline/analysis.hpp"
 #include "pipeline/pipeline.hpp"
 #include "pipeline/poi_graph.hpp"
 #include "pipeline/random.hpp"
@@ -136,6 +137,29 @@ TEST(PoiGraph, CutEdgesSeparateSurfaces) {
   EXPECT_TRUE(std::isinf(s.distance(10 * w + 25)));
   EXPECT_NEAR(s.distance(10 * w + 15), 0.10, 1e-5);
   EXPECT_NEAR(g.median_horizontal_edge(), 0.01, 1e-6);
+}
+
+// Geodesic spacing of samples snapped to pixels (Open3D's in the bench): two in one
+// pixel are as far apart as their points, not 0; and the nearest neighbour is the
+// nearest after that correction, not the first one the search reaches.
+TEST(GeodesicSpacing, SamplesSharingAPixelMeasureTheirPointsDistance) {
+  const int w = 60, h = 40;
+  cv::Mat poi(h, w, CV_8UC1, cv::Scalar(255)), disp(h, w, CV_32FC1, cv::Scalar(40.0f)), pts(h, w, CV_32FC3);
+  for (int v = 0; v < h; ++v)
+    for (int u = 0; u < w; ++u) pts.at<cv::Vec3f>(v, u) = cv::Vec3f(0.01f * u, 0.01f * v, 1.0f);
+  PoiGraph g(poi, disp, {});
+  g.measure(pts);
+  auto at = [](float x, float y, int u, int v) { return Sample{x, y, 1.0f, 0, 0, 1, 0, float(u), float(v), 0}; };
+  // a and b share pixel (20, 20), 4 mm apart; c is two pixels (2 cm) away from them.
+  const std::vector<Sample> samples = {at(0.200f, 0.200f, 20, 20), at(0.204f, 0.200f, 20, 20),
+                                       at(0.220f, 0.200f, 22, 20)};
+  const double area = 0.6 * 0.4;
+  const Spacing sp = geodesic_spacing(samples, g, area, 1e3);
+  EXPECT_NEAR(sp.d_min, 0.004, 1e-6);
+  EXPECT_NEAR(sp.rho, 0.004 / hexagonal_spacing(area, 3), 1e-6);
+  // Each sample on its own pixel: the graph's distance.
+  const std::vector<Sample> apart = {at(0.20f, 0.20f, 20, 20), at(0.23f, 0.20f, 23, 20)};
+  EXPECT_NEAR(geodesic_spacing(apart, g, area, 1e3).d_min, 0.03, 1e-5);
 }
 
 }  // namespace

@@ -25,17 +25,12 @@ struct Neighbour {
 
 class DartPass {
  public:
-  explicit DartPass(const SamplingGraph& g) : g_(g) {
-    const size_t n = g.size();
-    field_.assign(n, kInf);
-    owner_.assign(n, -1);
-  }
+  explicit DartPass(const SamplingGraph& g) : g_(g) { cells_.assign(g.size(), {kInf, -1}); }
 
   // Throws every dart once at scale s; returns the accepted nodes.
   std::vector<int> run(const std::vector<int>& darts, const std::vector<float>& f, float f_max, float s,
                        const CancelToken* cancel, bool& cancelled) {
-    std::fill(field_.begin(), field_.end(), kInf);
-    std::fill(owner_.begin(), owner_.end(), -1);
+    std::fill(cells_.begin(), cells_.end(), Cell{kInf, -1});
     std::vector<int> samples;
     neighbours_.clear();
     sf_.clear();
@@ -47,7 +42,7 @@ class DartPass {
       }
       const int p = darts[i];
       const float sp = s * f[static_cast<size_t>(p)];
-      if (field_[static_cast<size_t>(p)] < sp) continue;  // within s (f_p + f_q) of some q
+      if (cells_[static_cast<size_t>(p)].field < sp) continue;  // within s (f_p + f_q) of some q
       const int id = static_cast<int>(samples.size());
       samples.push_back(p);
       neighbours_.emplace_back();
@@ -73,8 +68,7 @@ class DartPass {
   void grow(int source, int id, float start, float cap) {
     heap_.clear();
     contacts_.clear();
-    field_[static_cast<size_t>(source)] = start;
-    owner_[static_cast<size_t>(source)] = id;
+    cells_[static_cast<size_t>(source)] = {start, id};
     heap_.push_back({start, source});
     const float s_id = -start;
     while (!heap_.empty()) {
@@ -82,24 +76,23 @@ class DartPass {
       const Item it = heap_.back();
       heap_.pop_back();
       const auto node = static_cast<size_t>(it.node);
-      if (it.key > field_[node] || owner_[node] != id) continue;
+      if (it.key > cells_[node].field || cells_[node].owner != id) continue;
       g_.for_each_neighbour(it.node, [&](int q, float l) {
         const float val = it.key + l;
-        const auto qi = static_cast<size_t>(q);
-        const int other = owner_[qi];
-        if (val < field_[qi] && val < cap) {
-          field_[qi] = val;
-          owner_[qi] = id;
+        Cell& c = cells_[static_cast<size_t>(q)];
+        const int other = c.owner;
+        if (val < c.field && val < cap) {
+          c = {val, id};
           heap_.push_back({val, q});
           std::push_heap(heap_.begin(), heap_.end(), std::greater<>{});
         } else if (other >= 0 && other != id) {
-          const float d = (val + s_id) + (field_[qi] + sf_[static_cast<size_t>(other)]);
-          auto c =
+          const float d = (val + s_id) + (c.field + sf_[static_cast<size_t>(other)]);
+          auto k =
               std::find_if(contacts_.begin(), contacts_.end(), [&](const Neighbour& n) { return n.sample == other; });
-          if (c == contacts_.end())
+          if (k == contacts_.end())
             contacts_.push_back({other, d});
           else
-            c->d = std::min(c->d, d);
+            k->d = std::min(k->d, d);
         }
       });
     }
@@ -119,8 +112,12 @@ class DartPass {
   }
 
   const SamplingGraph& g_;
-  std::vector<float> field_;
-  std::vector<int> owner_;
+  // Per node: the field G and the sample it comes from (one load for both).
+  struct Cell {
+    float field;
+    int owner;
+  };
+  std::vector<Cell> cells_;
   std::vector<Item> heap_;
   std::vector<Neighbour> contacts_;
   std::vector<float> sf_;  // per sample: s f

@@ -150,19 +150,14 @@ SamplingGraph::SamplingGraph(const Surface& s, int k) : k_(std::max(1, k)) {
     for (const Slot& sl : slots[a]) deg += sl.node >= 0;
     offset_[a + 1] = offset_[a] + deg;
   }
-  adj_.resize(offset_[n]);
-  len_.resize(offset_[n]);
+  edges_.resize(offset_[n]);
   std::vector<uint32_t> fill(offset_.begin(), offset_.end() - 1);
   for (size_t a = 0; a < n; ++a)
     for (const Slot& sl : slots[a]) {
       if (sl.node < 0) continue;
       const auto b = static_cast<size_t>(sl.node);
-      adj_[fill[a]] = sl.node;
-      len_[fill[a]++] = sl.len;
-      if (a >= simple_ && b < simple_) {
-        adj_[fill[b]] = static_cast<int>(a);
-        len_[fill[b]++] = sl.len;
-      }
+      edges_[fill[a]++] = {sl.node, sl.len};
+      if (a >= simple_ && b < simple_) edges_[fill[b]++] = {static_cast<int>(a), sl.len};
     }
 }
 

@@ -33,7 +33,7 @@ class SamplingGraph {
   template <class F>
   void for_each_neighbour(int node, F&& f) const {
     const auto n = static_cast<size_t>(node);
-    for (uint32_t i = offset_[n]; i < offset_[n + 1]; ++i) f(adj_[i], len_[i]);
+    for (uint32_t i = offset_[n]; i < offset_[n + 1]; ++i) f(edges_[i].to, edges_[i].len);
   }
 
  private:
@@ -42,8 +42,11 @@ class SamplingGraph {
   std::vector<float> area_;
   std::vector<int> node_of_;
   std::vector<uint32_t> offset_;
-  std::vector<int> adj_;
-  std::vector<float> len_;
+  struct Edge {
+    int to;
+    float len;
+  };
+  std::vector<Edge> edges_;  // CSR: one load per neighbour
   size_t simple_ = 0;
 };
 

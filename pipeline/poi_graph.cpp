@@ -15,10 +15,9 @@ PoiGraph::PoiGraph(const cv::Mat& poi, const cv::Mat& disparity, const PoiGraphO
   for (int v = 0; v < h_; ++v)
     for (int u = 0; u < w_; ++u) poi_[static_cast<size_t>(v * w_ + u)] = poi.at<uint8_t>(v, u) ? 1 : 0;
   const auto cut = static_cast<float>(o.cut_disparity);
-  for (int dir = 0; dir < 4; ++dir) {
-    auto& len = len_[static_cast<size_t>(dir)];
-    len.assign(n, -1.0f);
-    const int du = kDu[static_cast<size_t>(dir)], dv = kDv[static_cast<size_t>(dir)];
+  len_.assign(n, {-1.0f, -1.0f, -1.0f, -1.0f});
+  for (size_t dir = 0; dir < 4; ++dir) {
+    const int du = kDu[dir], dv = kDv[dir];
     for (int v = 0; v + dv < h_; ++v) {
       const auto* m0 = poi.ptr<uint8_t>(v);
       const auto* m1 = poi.ptr<uint8_t>(v + dv);
@@ -30,20 +29,28 @@ PoiGraph::PoiGraph(const cv::Mat& poi, const cv::Mat& disparity, const PoiGraphO
           ++cut_;
           continue;
         }
-        len[static_cast<size_t>(v * w_ + u)] = 0.0f;
+        len_[static_cast<size_t>(v * w_ + u)][dir] = 0.0f;
       }
     }
   }
 }
 
-PoiGraph::PoiGraph(const cv::Mat& poi, std::array<std::vector<float>, 4> length, const PoiGraphOptions& o)
-    : w_(poi.cols), h_(poi.rows), len_(std::move(length)), options_(o) {
+PoiGraph::PoiGraph(const cv::Mat& poi, const std::array<std::vector<float>, 4>& length, const PoiGraphOptions& o)
+    : w_(poi.cols), h_(poi.rows), options_(o) {
   CV_CheckTypeEQ(poi.type(), CV_8UC1, "POI mask");
   const size_t n = static_cast<size_t>(w_) * static_cast<size_t>(h_);
   poi_.resize(n);
   for (int v = 0; v < h_; ++v)
     for (int u = 0; u < w_; ++u) poi_[static_cast<size_t>(v * w_ + u)] = poi.at<uint8_t>(v, u) ? 1 : 0;
-  for (const auto& l : len_) CV_CheckEQ(l.size(), n, "one length per node");
+  for (const auto& l : length) CV_CheckEQ(l.size(), n, "one length per node");
+  len_.resize(n);
+  for (size_t dir = 0; dir < 4; ++dir)
+    for (int v = 0; v < h_; ++v)
+      for (int u = 0; u < w_; ++u) {
+        const auto p = static_cast<size_t>(v * w_ + u);
+        const bool inside = u + kDu[dir] >= 0 && u + kDu[dir] < w_ && v + kDv[dir] < h_;
+        len_[p][dir] = inside ? length[dir][p] : -1.0f;
+      }
 }
 
 void PoiGraph::measure(const cv::Mat& points) {
@@ -56,21 +63,21 @@ void PoiGraph::measure(const cv::Mat& points) {
       if (poi_[static_cast<size_t>(v * w_ + u)] && !(std::isfinite(p[0]) && std::isfinite(p[1]) && std::isfinite(p[2])))
         poi_[static_cast<size_t>(v * w_ + u)] = 0;
     }
-  for (int dir = 0; dir < 4; ++dir) {
-    auto& len = len_[static_cast<size_t>(dir)];
-    const int du = kDu[static_cast<size_t>(dir)], dv = kDv[static_cast<size_t>(dir)];
+  for (size_t dir = 0; dir < 4; ++dir) {
+    const int du = kDu[dir], dv = kDv[dir];
     for (int v = 0; v + dv < h_; ++v) {
       const auto* p0 = points.ptr<cv::Vec3f>(v);
       const auto* p1 = points.ptr<cv::Vec3f>(v + dv);
       for (int u = std::max(0, -du); u < w_ && u + du < w_; ++u) {
         const auto i = static_cast<size_t>(v * w_ + u);
-        if (len[i] < 0) continue;
+        float& len = len_[i][dir];
+        if (len < 0) continue;
         if (!poi_[i] || !poi_[static_cast<size_t>((v + dv) * w_ + u + du)]) {
-          len[i] = -1.0f;
+          len = -1.0f;
           continue;
         }
         const cv::Vec3f e = p1[u + du] - p0[u];
-        len[i] = std::sqrt(e.dot(e));
+        len = std::sqrt(e.dot(e));
       }
     }
   }
@@ -78,9 +85,9 @@ void PoiGraph::measure(const cv::Mat& points) {
 
 double PoiGraph::median_horizontal_edge() const {
   std::vector<float> l;
-  l.reserve(len_[0].size() / 2);
-  for (float x : len_[0])
-    if (x > 0) l.push_back(x);
+  l.reserve(len_.size() / 2);
+  for (const auto& x : len_)
+    if (x[0] > 0) l.push_back(x[0]);
   if (l.empty()) return 0;
   std::nth_element(l.begin(), l.begin() + static_cast<long>(l.size() / 2), l.end());
   return l[l.size() / 2];

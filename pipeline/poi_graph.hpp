@@ -5,8 +5,8 @@
 // depth discontinuity, which no path, window or normal may cross.
 //
 // Pixels are indexed p = v * width + u. Edge lengths are stored once per undirected
-// edge, for the four "forward" directions; the four backward ones read the
-// neighbour's entry.
+// edge, for the four "forward" directions, the four of a pixel together (searches
+// touch all of them at once); the four backward ones read the neighbour's entry.
 #include <array>
 #include <cstdint>
 #include <opencv2/core/mat.hpp>
@@ -29,8 +29,8 @@ class PoiGraph {
   // edge has length 0 until measure().
   PoiGraph(const cv::Mat& poi, const cv::Mat& disparity, const PoiGraphOptions& options);
   // A graph with the given edges: length[dir][p] (m) of the forward edge from p, or
-  // negative for none.
-  PoiGraph(const cv::Mat& poi, std::array<std::vector<float>, 4> length, const PoiGraphOptions& options);
+  // negative for none (edges that would leave the image are dropped).
+  PoiGraph(const cv::Mat& poi, const std::array<std::vector<float>, 4>& length, const PoiGraphOptions& options);
   // Edge lengths from the points (CV_32FC3 m) of the two pixels. A pixel whose point
   // is not finite leaves the graph.
   void measure(const cv::Mat& points);
@@ -39,22 +39,22 @@ class PoiGraph {
   int height() const { return h_; }
   bool in_poi(int p) const { return poi_[static_cast<size_t>(p)] != 0; }
   // Length (m) of the forward edge `dir` from p, or a negative value if absent or cut.
-  float forward(int p, int dir) const { return len_[static_cast<size_t>(dir)][static_cast<size_t>(p)]; }
+  float forward(int p, int dir) const { return len_[static_cast<size_t>(p)][static_cast<size_t>(dir)]; }
   // True when pixels p and its forward neighbour in `dir` are joined (no cut).
   bool joined(int p, int dir) const { return forward(p, dir) >= 0; }
 
   // Calls f(q, length) for every neighbour q joined to p.
   template <class F>
   void for_each_neighbour(int p, F&& f) const {
-    const int u = p % w_;
-    for (int dir = 0; dir < 4; ++dir) {
-      const float l = len_[static_cast<size_t>(dir)][static_cast<size_t>(p)];
-      if (l >= 0) f(p + kDv[static_cast<size_t>(dir)] * w_ + kDu[static_cast<size_t>(dir)], l);
-      // The backward edge: the neighbour q = p - step owns it.
-      const int bu = u - kDu[static_cast<size_t>(dir)];
-      const int q = p - kDv[static_cast<size_t>(dir)] * w_ - kDu[static_cast<size_t>(dir)];
-      if (q >= 0 && bu >= 0 && bu < w_) {
-        const float lb = len_[static_cast<size_t>(dir)][static_cast<size_t>(q)];
+    for (size_t dir = 0; dir < 4; ++dir) {
+      const int step = kDv[dir] * w_ + kDu[dir];
+      const float l = len_[static_cast<size_t>(p)][dir];
+      if (l >= 0) f(p + step, l);
+      // The backward edge: the neighbour q = p - step owns it. No forward edge leaves
+      // the image, so a joined one from q ends at p itself (no column test needed).
+      const int q = p - step;
+      if (q >= 0) {
+        const float lb = len_[static_cast<size_t>(q)][dir];
         if (lb >= 0) f(q, lb);
       }
     }
@@ -68,7 +68,7 @@ class PoiGraph {
  private:
   int w_ = 0, h_ = 0;
   std::vector<uint8_t> poi_;
-  std::array<std::vector<float>, 4> len_;
+  std::vector<std::array<float, 4>> len_;  // per pixel, by forward direction
   size_t cut_ = 0;
   PoiGraphOptions options_;
 };

@@ -34,7 +34,7 @@ float distance(const cv::Vec3f& a, const cv::Vec3f& b) {
 
 }  // namespace
 
-SamplingGraph::SamplingGraph(const Surface& s, int k) : k_(std::max(1, k)) {
+SamplingGraph::SamplingGraph(const Surface& s, int k) : k_(std::max(1, k)), fine_(&s.graph) {
   const PoiGraph& g = s.graph;
   const int W = g.width(), H = g.height();
   const size_t cells = static_cast<size_t>(W) * static_cast<size_t>(H);
@@ -93,6 +93,7 @@ SamplingGraph::SamplingGraph(const Surface& s, int k) : k_(std::max(1, k)) {
     }
     area_[node] = a * static_cast<float>(node < simple_ ? k_ * k_ : 1);
   }
+  if (k_ == 1) return;  // edges: the surface's graph's
 
   // Edges. Between two neighbouring simple blocks (joined across their border): the
   // chord between their representatives — both blocks are all surface, joined inside,

@@ -8,7 +8,8 @@
 // fine edge's plus, on each side, the 3D distance from the node's representative to
 // the pixel it leaves from. So the graph separates only what the fine graph
 // separates, is fine where the surface is intricate, and coarse where it is simple.
-// k = 1 is the full-resolution graph.
+// k = 1 is the full-resolution graph: its nodes are the POI pixels and its edges are
+// read from the surface's graph (no copy).
 //
 // Its geodesics stay within a few per cent of the full-resolution graph's at the
 // distances sampling cares about (tests/pipeline/fast_sampler_test.cpp measures it).
@@ -33,11 +34,18 @@ class SamplingGraph {
   template <class F>
   void for_each_neighbour(int node, F&& f) const {
     const auto n = static_cast<size_t>(node);
+    if (k_ == 1) {
+      fine_->for_each_neighbour(pixel_[n], [&](int q, float l) {
+        if (const int m = node_of_[static_cast<size_t>(q)]; m >= 0) f(m, l);
+      });
+      return;
+    }
     for (uint32_t i = offset_[n]; i < offset_[n + 1]; ++i) f(edges_[i].to, edges_[i].len);
   }
 
  private:
   int k_;
+  const PoiGraph* fine_;
   std::vector<int> pixel_;
   std::vector<float> area_;
   std::vector<int> node_of_;

@@ -61,11 +61,12 @@ void BM_SamplingGraph(benchmark::State& st, const char* name) {
   const Scene& s = scene(name);
   for (auto _ : st) benchmark::DoNotOptimize(pipeline::SamplingGraph(s.surface, static_cast<int>(st.range(0))));
 }
-void BM_Sampler(benchmark::State& st, const char* name, pipeline::SamplerMode mode, bool uniform) {
+void BM_Sampler(benchmark::State& st, const char* name, pipeline::SamplerMode mode, bool uniform, int level = 0) {
   const Scene& s = scene(name);
   pipeline::SamplerOptions o;
   o.mode = mode;
   o.uniform = uniform;
+  o.level = level;
   o.budget = static_cast<uint64_t>(st.range(0));
   for (auto _ : st) benchmark::DoNotOptimize(pipeline::sample_surface(s.surface, o, 1));
   st.SetComplexityN(st.range(0));
@@ -80,6 +81,10 @@ BENCHMARK_CAPTURE(BM_Sampler, fast_uniform_aloe, "aloe", SamplerMode::Fast, true
     ->Arg(500)
     ->Arg(1000)
     ->Arg(5000)
+    ->Arg(20000)
+    ->Unit(benchmark::kMillisecond);
+// The full-resolution graph (what fast uses below 6 px spacing, e.g. WALL at N = 20k).
+BENCHMARK_CAPTURE(BM_Sampler, fast_uniform_full_resolution_aloe, "aloe", SamplerMode::Fast, true, 1)
     ->Arg(20000)
     ->Unit(benchmark::kMillisecond);
 BENCHMARK_CAPTURE(BM_Sampler, fast_features_aloe, "aloe", SamplerMode::Fast, false)

@@ -38,7 +38,7 @@ stipple_test(pipeline_test
   LIBS stipple::pipeline stipple::cli opencv_imgproc opencv_ximgproc nlohmann_json::nlohmann_json
   LABELS unit)
 stipple_test(runner_test SOURCES pipeline/runner_test.cpp LIBS stipple::pipeline LABELS unit)
-stipple_test(tools_test SOURCES tools/ply_test.cpp tools/cli_test.cpp tools/synth_test.cpp
+stipple_test(tools_test SOURCES tools/ply_test.cpp tools/cli_test.cpp tools/synth_test.cpp tools/quality_test.cpp
   LIBS stipple::cli nlohmann_json::nlohmann_json opencv_calib3d opencv_imgcodecs LABELS unit)
 add_dependencies(tools_test stipple stippled)
 stipple_test(integration_test

@@ -35,12 +35,12 @@ int run_analyze(const AnalyzeOptions& o) {
   const drivers::Capture cap = drivers::open_capture(o.capture);
   const pipeline::Pipeline pl(cap.calibration, options);
   const pipeline::Surface surface = pl.surface(drivers::read_pair(cap, o.pair));
-  std::optional<PlaneFrame> plane;
-  if (drivers::has_ground_truth(cap.dir)) plane = wall_plane(drivers::read_ground_truth(cap.dir).scene);
+  std::optional<SurfaceFrame> frame;
+  if (drivers::has_ground_truth(cap.dir)) frame = spectrum_frame(drivers::read_ground_truth(cap.dir).scene);
 
   std::vector<std::vector<Sample>> clouds;
   for (const auto& f : o.plys) clouds.push_back(read_ply(f).samples);
-  const Quality q = measure_quality(surface, clouds, plane);
+  const Quality q = measure_quality(surface, clouds, frame);
   print_quality(std::cout, q);
   if (!o.json.empty()) {
     std::ofstream f(o.json);
@@ -69,7 +69,7 @@ void add_analyze_command(CLI::App& app, int& exit_code) {
   cmd->add_option("--pair", o->pair, "which pair of the capture")->capture_default_str();
   cmd->add_option("--json", o->json, "write the figures as JSON");
   cmd->add_option("--raps-png", o->raps_png,
-                  "plot the radially averaged power spectrum (needs a wall plane: stipple synth wall)");
+                  "plot the radially averaged power spectrum (needs a synthetic wall or pipe: stipple synth)");
   cmd->add_option("--anisotropy-png", o->anisotropy_png, "plot the anisotropy");
   cmd->callback([o, &exit_code] { exit_code = run_analyze(*o); });
 }

@@ -185,8 +185,8 @@ int run_bench(BenchOptions o) {
                      cv::countNonZero(surface.poi), o.runs, stages["match"], stages["graph"], stages["normals"],
                      stages["triangulate"], stages["classify"])
               << std::flush;
-    std::optional<PlaneFrame> plane;
-    if (drivers::has_ground_truth(dir)) plane = wall_plane(drivers::read_ground_truth(dir).scene);
+    std::optional<SurfaceFrame> frame;
+    if (drivers::has_ground_truth(dir)) frame = spectrum_frame(drivers::read_ground_truth(dir).scene);
     const double area = pipeline::poi_area(surface);
     const fs::path mesh = fs::path(o.work) / (name + "-mesh.ply");
     bool mesh_written = false;
@@ -240,7 +240,7 @@ int run_bench(BenchOptions o) {
             if (s.u >= 0) on_poi.push_back(s);
           row.rho_geodesic = pipeline::geodesic_spacing(on_poi, surface.graph, area).rho;
           row.rho_euclidean = pipeline::euclidean_spacing(clouds.front(), area).rho;
-          if (plane) row.lfe = pipeline::power_spectrum(plane_sets(clouds, *plane)).low_frequency_energy;
+          if (frame) row.lfe = pipeline::power_spectrum(surface_sets(clouds, *frame)).low_frequency_energy;
           rows.push_back(row);
           std::cout << fmt::format("  {:<9} N={:<6} {:<8} sample {:9.1f} ms, count {:6}, rho geo {:.3f} euc {:.3f}{}\n",
                                    method, n, uniform ? "uniform" : "features", row.sample_ms, row.count,

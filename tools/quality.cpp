@@ -2,50 +2,78 @@
 
 #include <fmt/format.h>
 
+#include <cmath>
 #include <ostream>
 
 namespace stipple::tools {
 
-std::optional<PlaneFrame> wall_plane(const nlohmann::json& scene) {
+std::optional<cv::Point2d> SurfaceFrame::coords(const Sample& s) const {
+  const cv::Vec3d d = cv::Vec3d(s.x, s.y, s.z) - origin;
+  if (kind == Kind::Plane) return cv::Point2d(d.dot(u), d.dot(v));
+  const double t = d.dot(u);
+  const cv::Vec3d r = d - t * u;
+  // On the side: near the radius (stereo noise is well under a quarter of it), off the caps.
+  if (std::abs(cv::norm(r) - radius) > 0.25 * radius || std::abs(t) > half_length) return std::nullopt;
+  return cv::Point2d(radius * std::atan2(r.dot(u.cross(v)), r.dot(v)), t);
+}
+
+std::optional<SurfaceFrame> spectrum_frame(const nlohmann::json& scene) {
   if (!scene.contains("primitives")) return std::nullopt;
+  auto vec = [](const nlohmann::json& p, const char* k) {
+    const auto& a = p.at(k);
+    return cv::Vec3d(a.at(0).get<double>(), a.at(1).get<double>(), a.at(2).get<double>());
+  };
   for (const auto& p : scene["primitives"])
-    if (p.value("type", "") == "plane" && p.value("name", "") == "wall") {
-      auto vec = [&](const char* k) {
-        const auto& a = p.at(k);
-        return cv::Vec3d(a.at(0).get<double>(), a.at(1).get<double>(), a.at(2).get<double>());
-      };
-      return PlaneFrame{vec("origin"), vec("u_axis"), vec("v_axis")};
+    if (p.value("type", "") == "plane" && p.value("name", "") == "wall")
+      return SurfaceFrame{SurfaceFrame::Kind::Plane, vec(p, "origin"), vec(p, "u_axis"), vec(p, "v_axis")};
+  for (const auto& p : scene["primitives"])
+    if (p.value("type", "") == "cylinder" && p.value("name", "") == "pipe") {
+      SurfaceFrame f{SurfaceFrame::Kind::Cylinder, vec(p, "point"), cv::normalize(vec(p, "direction")), {}};
+      // Angle 0: the side's line nearest the camera (at the origin of the camera frame).
+      const cv::Vec3d to_camera = -f.origin;
+      f.v = cv::normalize(to_camera - to_camera.dot(f.u) * f.u);
+      f.radius = p.at("radius").get<double>();
+      f.half_length = p.at("length").get<double>() / 2;
+      return f;
     }
   return std::nullopt;
 }
 
-std::vector<std::vector<cv::Point2d>> plane_sets(const std::vector<std::vector<Sample>>& clouds, const PlaneFrame& pl) {
+std::vector<std::vector<cv::Point2d>> surface_sets(const std::vector<std::vector<Sample>>& clouds,
+                                                   const SurfaceFrame& frame) {
   std::vector<std::vector<cv::Point2d>> sets;
   if (clouds.empty()) return sets;
-  auto coords = [&](const Sample& s) {
-    const cv::Vec3d d = cv::Vec3d(s.x, s.y, s.z) - pl.origin;
-    return cv::Point2d(d.dot(pl.u), d.dot(pl.v));
-  };
-  double u0 = INFINITY, v0 = INFINITY, u1 = -INFINITY, v1 = -INFINITY;
-  for (const Sample& s : clouds.front()) {
-    const cv::Point2d c = coords(s);
-    u0 = std::min(u0, c.x), v0 = std::min(v0, c.y), u1 = std::max(u1, c.x), v1 = std::max(v1, c.y);
-  }
-  const double side = std::max(u1 - u0, v1 - v0) * (1 + 1e-6);
-  for (const auto& cloud : clouds) {
-    std::vector<cv::Point2d> set;
-    for (const Sample& s : cloud) {
-      const cv::Point2d c = coords(s);
-      const cv::Point2d x((c.x - u0) / side, (c.y - v0) / side);
-      if (x.x >= 0 && x.x < 1 && x.y >= 0 && x.y < 1) set.push_back(x);
+  cv::Point2d lo(INFINITY, INFINITY), hi(-INFINITY, -INFINITY);
+  for (const Sample& s : clouds.front())
+    if (const auto c = frame.coords(s)) {
+      lo = {std::min(lo.x, c->x), std::min(lo.y, c->y)};
+      hi = {std::max(hi.x, c->x), std::max(hi.y, c->y)};
     }
-    sets.push_back(std::move(set));
+  const double side = std::min(hi.x - lo.x, hi.y - lo.y);
+  if (!(side > 0)) return sets;
+  // Squares of that side along the longer extent, as many as fit, centred.
+  const bool along_x = hi.x - lo.x >= hi.y - lo.y;
+  const double length = along_x ? hi.x - lo.x : hi.y - lo.y;
+  const int squares = std::max(1, static_cast<int>(length / side));
+  const double start = (length - squares * side) / 2;
+  for (int k = 0; k < squares; ++k) {
+    const cv::Point2d origin =
+        along_x ? cv::Point2d(lo.x + start + k * side, lo.y) : cv::Point2d(lo.x, lo.y + start + k * side);
+    for (const auto& cloud : clouds) {
+      std::vector<cv::Point2d> set;
+      for (const Sample& s : cloud)
+        if (const auto c = frame.coords(s)) {
+          const cv::Point2d x((c->x - origin.x) / side, (c->y - origin.y) / side);
+          if (x.x >= 0 && x.x < 1 && x.y >= 0 && x.y < 1) set.push_back(x);
+        }
+      sets.push_back(std::move(set));
+    }
   }
   return sets;
 }
 
 Quality measure_quality(const pipeline::Surface& surface, const std::vector<std::vector<Sample>>& clouds,
-                        const std::optional<PlaneFrame>& plane) {
+                        const std::optional<SurfaceFrame>& frame) {
   Quality q;
   q.clouds = clouds.size();
   if (clouds.empty()) return q;
@@ -56,7 +84,7 @@ Quality measure_quality(const pipeline::Surface& surface, const std::vector<std:
   q.euclidean = pipeline::euclidean_spacing(first, q.area);
   q.geodesic = pipeline::geodesic_spacing(first, surface.graph, q.area);
   q.ratios = pipeline::radius_ratios(first, surface.graph);
-  if (plane) q.spectrum = pipeline::power_spectrum(plane_sets(clouds, *plane));
+  if (frame) q.spectrum = pipeline::power_spectrum(surface_sets(clouds, *frame));
   return q;
 }
 
@@ -72,7 +100,7 @@ void print_quality(std::ostream& out, const Quality& q) {
       "d / (R_a + R_b) over {} neighbour pairs: min {:.3f}, p5 {:.3f}, median {:.3f}; share >= 0.9: {:.1f} %\n",
       q.ratios.pairs, q.ratios.min, q.ratios.p5, q.ratios.median, 100 * q.ratios.share_at_least_0_9);
   if (q.spectrum)
-    out << fmt::format("spectrum over {} clouds in wall-plane coordinates: low-frequency energy {:.3f}\n",
+    out << fmt::format("spectrum over {} clouds in surface coordinates: low-frequency energy {:.3f}\n",
                        q.spectrum->sets, q.spectrum->low_frequency_energy);
 }
 

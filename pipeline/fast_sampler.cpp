@@ -53,7 +53,10 @@ class DartPass {
       samples.push_back(p);
       neighbours_.emplace_back();
       sf_.push_back(sp);
-      grow(p, id, -sp, cap);
+      if (g_.block_size() == 1)
+        grow<true>(p, id, -sp, cap);
+      else
+        grow<false>(p, id, -sp, cap);
     }
     return samples;
   }
@@ -71,6 +74,7 @@ class DartPass {
   // where the new sample is the nearest (additively weighted), up to `cap`. Where its
   // front meets another sample's region it notes the pair: d(id, other) is at most
   // d(id, x) + l + d(q, other) over the edges (x, q) where they meet.
+  template <bool kFine>
   void grow(int source, int id, float start, float cap) {
     heap_.clear();
     contacts_.clear();
@@ -84,7 +88,7 @@ class DartPass {
       heap_.pop_back();
       const auto node = static_cast<size_t>(it.node);
       if (it.key > cells_[node].field || cells_[node].owner != id) continue;
-      g_.for_each_neighbour(it.node, [&](int q, float l) {
+      auto relax = [&](int q, float l) {
         const float val = it.key + l;
         Cell& c = cells_[static_cast<size_t>(q)];
         const int other = c.owner;
@@ -102,7 +106,11 @@ class DartPass {
           else
             k->d = std::min(k->d, d);
         }
-      });
+      };
+      if constexpr (kFine)
+        g_.for_each_fine_neighbour(it.node, relax);
+      else
+        g_.for_each_block_neighbour(it.node, relax);
     }
     for (const Neighbour& c : contacts_) add_pair(id, c.sample, c.d);
   }

@@ -31,16 +31,25 @@ class SamplingGraph {
   int node_of(int pixel) const { return node_of_[static_cast<size_t>(pixel)]; }  // -1 outside the POI
   size_t simple_blocks() const { return simple_; }
 
+  // Calls f(neighbour, length) for every neighbour of `node`. Hot loops call the two
+  // below directly, choosing once (a branch per node costs the dart pass 10 %).
   template <class F>
   void for_each_neighbour(int node, F&& f) const {
+    if (k_ == 1)
+      for_each_fine_neighbour(node, f);
+    else
+      for_each_block_neighbour(node, f);
+  }
+  template <class F>
+  void for_each_block_neighbour(int node, F&& f) const {  // k > 1
     const auto n = static_cast<size_t>(node);
-    if (k_ == 1) {
-      fine_->for_each_neighbour(pixel_[n], [&](int q, float l) {
-        if (const int m = node_of_[static_cast<size_t>(q)]; m >= 0) f(m, l);
-      });
-      return;
-    }
     for (uint32_t i = offset_[n]; i < offset_[n + 1]; ++i) f(edges_[i].to, edges_[i].len);
+  }
+  template <class F>
+  void for_each_fine_neighbour(int node, F&& f) const {  // k == 1
+    fine_->for_each_neighbour(pixel_[static_cast<size_t>(node)], [&](int q, float l) {
+      if (const int m = node_of_[static_cast<size_t>(q)]; m >= 0) f(m, l);
+    });
   }
 
  private:

@@ -27,6 +27,7 @@ void read_replay(ObjectReader r, drivers::ReplayOptions& o, const fs::path& base
   o.period_ns = static_cast<int64_t>(
       r.optional_in<double>("period_ms", static_cast<double>(o.period_ns) / 1e6, 0.1, 3.6e6) * 1e6);
   o.max_captures = r.optional<uint64_t>("max_captures", o.max_captures);
+  o.cache_mib = r.optional_in<uint64_t>("cache_mib", o.cache_mib, 0, 1 << 20);
   r.finish();
 }
 

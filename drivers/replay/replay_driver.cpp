@@ -104,6 +104,15 @@ class ReplaySession {
     return capture_.manifest.pairs[k % capture_.manifest.pairs.size()].capture_id + loop_of(k) * capture_span_;
   }
   const Capture& capture() const { return capture_; }
+  size_t pairs() const { return capture_.manifest.pairs.size(); }
+  // Room for `bytes` more of decoded frames in the loop cache (both sides share it).
+  bool reserve_cache(size_t bytes) {
+    if (!options_.loop) return false;
+    std::lock_guard lock(mutex_);
+    if (cached_bytes_ + bytes > options_.cache_mib << 20) return false;
+    cached_bytes_ += bytes;
+    return true;
+  }
 
  private:
   ReplayOptions options_;
@@ -116,6 +125,7 @@ class ReplaySession {
   int running_ = 0;
   std::chrono::steady_clock::time_point start_;
   size_t delivered_[2] = {0, 0};
+  size_t cached_bytes_ = 0;
 };
 
 class ReplayCamera final : public CameraDriver {
@@ -165,7 +175,7 @@ class ReplayCamera final : public CameraDriver {
       f.capture_id = session_->capture_id(k);
       bool ok = true;
       try {
-        f.image = read_capture_image(cap.image_path(session_->frame(k, side_).image), cap.calibration.image_size);
+        f.image = image(k);
       } catch (const InputError& e) {
         // A corrupt frame skips this capture; the stream goes on.
         spdlog::warn("replay: skipping frame {}: {}", k, e.what());
@@ -186,8 +196,24 @@ class ReplayCamera final : public CameraDriver {
     state_ = DriverState::Finished;
   }
 
+  // Frame k's image: decoded, or a copy of its decoding in an earlier pass (a copy, so
+  // that no consumer can alter what the next pass delivers).
+  cv::Mat image(size_t k) {
+    const size_t i = k % session_->pairs();
+    if (cache_.size() <= i) cache_.resize(session_->pairs());
+    if (!cache_[i].empty()) return cache_[i].clone();
+    const Capture& cap = session_->capture();
+    cv::Mat m = read_capture_image(cap.image_path(session_->frame(k, side_).image), cap.calibration.image_size);
+    if (session_->reserve_cache(m.total() * m.elemSize())) {
+      cache_[i] = m;
+      return m.clone();
+    }
+    return m;
+  }
+
   std::shared_ptr<ReplaySession> session_;
   Side side_;
+  std::vector<cv::Mat> cache_;  // by pair index: decoded images kept for later passes
   std::thread thread_;
   std::atomic<DriverState> state_{DriverState::Stopped};
   mutable std::mutex counters_mutex_;

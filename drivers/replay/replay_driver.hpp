@@ -9,6 +9,11 @@
 // The two streams advance in lockstep — a side delivers frame k only after the other
 // side delivered frame k-1 — so a slow consumer slows the replay down instead of
 // making one stream run ahead; no frame is lost to the replay itself.
+//
+// A looped replay decodes each image once: decoded frames are kept (up to cache_mib)
+// and later passes deliver copies of them, so that a replay loop measures the
+// pipeline the way a live rig would drive it (cameras deliver decoded frames), not
+// the PNG decoder. The copies are the same bytes: the replay stays bit-for-bit.
 #include <filesystem>
 #include <memory>
 #include <vector>
@@ -30,6 +35,7 @@ struct ReplayOptions {
   double rate = 1.0;                // RealTime: playback speed factor
   int64_t period_ns = 100'000'000;  // RealTime: frame period when the capture has no time stamps
   uint64_t max_captures = 0;        // stop after this many pairs (0: no limit)
+  uint64_t cache_mib = 256;         // loop: decoded frames kept for later passes (0: decode every time)
 };
 
 // The two cameras of one replayed capture: [left, right]. `capture` is the opened

@@ -33,6 +33,7 @@ TEST(Config, DefaultsAreDocumentedValues) {
   const Config c = parse_config(R"({"replay": {"path": "cap"}})", "rig.json", "/etc/stipple");
   EXPECT_EQ(c.rig_options.replay.path, "/etc/stipple/cap");  // relative to the config file
   EXPECT_EQ(c.rig_options.replay.pace, drivers::ReplayPace::RealTime);
+  EXPECT_EQ(c.rig_options.replay.cache_mib, 256u);
   EXPECT_FALSE(c.rig_options.sync.has_value());
   EXPECT_EQ(c.pipeline.sampler.budget, 2000u);
   EXPECT_EQ(c.pipeline.match.block_size, 5);

@@ -5,6 +5,8 @@
 #include <mutex>
 #include <thread>
 
+#include <opencv2/core.hpp>
+
 #include "drivers/calibration.hpp"
 #include "drivers/rig.hpp"
 #include "tests/support/test_support.hpp"
@@ -193,6 +195,45 @@ TEST(Replay, DeliversTheRecordedCaptureIds) {
     EXPECT_EQ(got.pairs[i].right.image.at<uint8_t>(0, 0), i % 4);
   }
   EXPECT_EQ(rig.status().sync.unpaired_left + rig.status().sync.unpaired_right, 0u);
+}
+
+// A looped replay decodes each image once: with the capture's images gone after the
+// first pass, later passes still deliver them, the same bytes. Without the cache
+// (cache_mib 0) they fail, counted.
+TEST(Replay, LoopedPassesDeliverTheFirstPassDecodedImages) {
+  for (const uint64_t cache_mib : {256u, 0u}) {
+    test::TempDir tmp;
+    RigOptions o;
+    o.replay.path = make_capture(tmp, 2);
+    o.replay.pace = ReplayPace::AsFastAsPossible;
+    o.replay.loop = true;
+    o.replay.max_captures = 6;
+    o.replay.cache_mib = cache_mib;
+    Rig rig(o);
+    Collected got;
+    auto sink = got.sink();
+    // Lockstep: while the first pass's last pair is being delivered, neither side has
+    // read a frame of the second pass yet.
+    rig.start([&](FramePair&& p) {
+      if (p.capture_id == 1)
+        for (const char* side : {"left", "right"}) fs::remove_all(o.replay.path / side);
+      sink(std::move(p));
+    });
+    got.wait_for(6, std::chrono::seconds(cache_mib ? 20 : 2));
+    rig.stop();
+    if (cache_mib == 0) {
+      EXPECT_EQ(got.pairs.size(), 2u);
+      EXPECT_EQ(rig.status().cameras[0].counters.failures, 4u);
+      continue;
+    }
+    ASSERT_EQ(got.pairs.size(), 6u);
+    for (size_t i = 0; i < 6; ++i) {
+      EXPECT_EQ(got.pairs[i].capture_id, i) << "pair " << i;
+      EXPECT_EQ(cv::countNonZero(got.pairs[i].left.image != static_cast<int>(i % 2)), 0) << "pair " << i;
+      EXPECT_EQ(cv::countNonZero(got.pairs[i].right.image != static_cast<int>(i % 2)), 0) << "pair " << i;
+    }
+    EXPECT_EQ(rig.status().cameras[0].counters.failures, 0u);
+  }
 }
 
 }  // namespace

@@ -156,7 +156,9 @@ std::vector<char> eliminate(const std::vector<int>& samples, std::vector<std::ve
     const double r =
         s * (f[static_cast<size_t>(samples[a])] + f[static_cast<size_t>(samples[static_cast<size_t>(n.sample)])]);
     const double x = 2.0 - n.d / r;
-    return x > 0 ? std::pow(x, 8) : 0.0;
+    if (x <= 0) return 0.0;
+    const double x2 = x * x, x4 = x2 * x2;
+    return x4 * x4;  // x^8, without pow
   };
   std::vector<double> weight(m, 0);
   for (size_t a = 0; a < m; ++a)

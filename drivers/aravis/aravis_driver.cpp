@@ -21,6 +21,7 @@
 
 #include "common/types/error.hpp"
 #include "drivers/aravis/aravis_frames.hpp"
+#include "drivers/capture_thread.hpp"
 
 namespace stipple::drivers {
 namespace {
@@ -212,7 +213,6 @@ struct AravisCamera::Impl {
   bool send_trigger(Connection& c);
   void sample_stream(Connection& c);
   void end_connection();  // folds the stream's statistics into the totals
-  bool wait(int64_t ns);  // false when stopped
 
   AravisCameraOptions cam;
   AravisRigOptions rig;
@@ -223,11 +223,7 @@ struct AravisCamera::Impl {
   int64_t period_ns = 0;
 
   std::unique_ptr<Connection> conn;  // constructing thread until start(), then the capture thread
-  std::thread thread;
-  std::atomic<bool> stopping{false};
-  std::mutex wait_mutex;
-  std::condition_variable wait_cv;
-  std::atomic<DriverState> state{DriverState::Stopped};
+  CaptureThread capture;
   std::shared_future<void> last_release;
 
   mutable std::mutex counters_mutex;                    // guards the three below
@@ -446,20 +442,14 @@ void AravisCamera::Impl::start_acquisition(Connection& c) {
   c.acquiring = true;
 }
 
-bool AravisCamera::Impl::wait(int64_t ns) {
-  std::unique_lock lock(wait_mutex);
-  wait_cv.wait_for(lock, std::chrono::nanoseconds(ns), [&] { return stopping.load(); });
-  return !stopping;
-}
-
 void AravisCamera::Impl::run(const FrameSink& sink) {
   int64_t backoff_ms = rig.reconnect_initial_ms;
   bool lost_before = false;
   int64_t lost_at = 0;
   int failed_opens = 0;
-  while (!stopping) {
+  while (!capture.stopping()) {
     if (!conn) {
-      state = lost_before ? DriverState::Reconnecting : DriverState::Opening;
+      capture.state = lost_before ? DriverState::Reconnecting : DriverState::Opening;
       try {
         conn = open();
       } catch (const std::exception& e) {
@@ -469,7 +459,7 @@ void AravisCamera::Impl::run(const FrameSink& sink) {
                        rig.reconnect_max_ms);
         else
           spdlog::debug("{}: retry {}: {}", name, failed_opens, e.what());
-        if (!wait(backoff_ms * kMs)) break;
+        if (!capture.wait(backoff_ms * kMs)) break;
         backoff_ms = std::min<int64_t>(backoff_ms * 2, rig.reconnect_max_ms);
         continue;
       }
@@ -482,7 +472,7 @@ void AravisCamera::Impl::run(const FrameSink& sink) {
       last_release = release_in_background(std::move(conn), false);
       if (!lost_before) lost_at = now_ns();
       lost_before = true;
-      if (!wait(backoff_ms * kMs)) break;
+      if (!capture.wait(backoff_ms * kMs)) break;
       backoff_ms = std::min<int64_t>(backoff_ms * 2, rig.reconnect_max_ms);
       continue;
     }
@@ -495,17 +485,17 @@ void AravisCamera::Impl::run(const FrameSink& sink) {
     lost_before = false;
     backoff_ms = rig.reconnect_initial_ms;
     failed_opens = 0;
-    state = DriverState::Streaming;
+    capture.state = DriverState::Streaming;
     const std::string why = pump(*conn, sink);
     if (why.empty()) break;  // stopped
-    state = DriverState::Stalled;
+    capture.state = DriverState::Stalled;
     spdlog::warn("{}: stalled ({}); reconnecting", name, why);
     end_connection();
     last_release = release_in_background(std::move(conn), false);
     lost_before = true;
     lost_at = now_ns();
     // A first pause gives a restarting camera a moment before the first attempt.
-    if (!wait(backoff_ms * kMs)) break;
+    if (!capture.wait(backoff_ms * kMs)) break;
     backoff_ms = std::min<int64_t>(backoff_ms * 2, rig.reconnect_max_ms);
   }
   if (conn) {
@@ -520,7 +510,7 @@ std::string AravisCamera::Impl::pump(Connection& c, const FrameSink& sink) {
   int64_t last_activity = now_ns();
   int64_t last_sample = 0;
   next_k = -1;
-  while (!stopping) {
+  while (!capture.stopping()) {
     int64_t timeout_ns = 100 * kMs;
     if (software) {
       const int64_t epoch = shared->epoch_ns.load();
@@ -761,35 +751,24 @@ std::string AravisCamera::describe() const {
 }
 
 void AravisCamera::start(FrameSink sink) {
-  if (impl_->thread.joinable()) return;
+  if (impl_->capture.running()) return;
   // The first camera to start fixes the rig's trigger schedule, a little ahead so
   // that both are streaming for the first trigger.
   int64_t none = 0;
   impl_->shared->epoch_ns.compare_exchange_strong(none, now_ns() + 100 * kMs);
-  impl_->stopping = false;
-  impl_->state = DriverState::Opening;
-  impl_->thread = std::thread([this, sink = std::move(sink)] {
-    impl_->run(sink);
-    impl_->state = DriverState::Stopped;
-  });
+  impl_->capture.start([this, sink = std::move(sink)] { impl_->run(sink); });
 }
 
 void AravisCamera::stop() {
-  if (!impl_->thread.joinable()) return;
-  {
-    std::lock_guard lock(impl_->wait_mutex);
-    impl_->stopping = true;
-  }
-  impl_->wait_cv.notify_all();
-  impl_->thread.join();
+  if (!impl_->capture.running()) return;
+  impl_->capture.stop();
   // A live camera is released at once; a vanished one may take GVCP timeouts, which
   // must not hold up a SIGTERM.
   if (impl_->last_release.valid()) impl_->last_release.wait_for(std::chrono::milliseconds(500));
-  impl_->state = DriverState::Stopped;
 }
 
 DriverState AravisCamera::state() const {
-  return impl_->state;
+  return impl_->capture.state;
 }
 
 DriverCounters AravisCamera::counters() const {

@@ -15,6 +15,7 @@
 #include <thread>
 
 #include "common/types/error.hpp"
+#include "drivers/capture_thread.hpp"
 #include "drivers/pixel_layout.hpp"
 
 namespace stipple::drivers {
@@ -125,7 +126,6 @@ struct LibcameraCamera::Impl {
   void run(const FrameSink& sink);
   void start_camera();
   std::string pump(const FrameSink& sink);
-  bool wait(int64_t ns);  // false when stopped
 
   // --- libcamera's thread ---
   void on_completed(const lc::CompletedRequest& r);
@@ -145,11 +145,7 @@ struct LibcameraCamera::Impl {
   lc::StreamConfig config;  // as validated
   PixelLayoutInfo layout;
 
-  std::thread thread;
-  std::atomic<bool> stopping{false};
-  std::mutex wait_mutex;
-  std::condition_variable wait_cv;
-  std::atomic<DriverState> state{DriverState::Stopped};
+  CaptureThread capture;
 
   // Between libcamera's thread and the capture thread.
   std::atomic<lc::Camera*> running{nullptr};  // the camera requests are requeued to; null: do not
@@ -285,12 +281,6 @@ void LibcameraCamera::Impl::start_camera() {
   }
 }
 
-bool LibcameraCamera::Impl::wait(int64_t ns) {
-  std::unique_lock lock(wait_mutex);
-  wait_cv.wait_for(lock, std::chrono::nanoseconds(ns), [&] { return stopping.load(); });
-  return !stopping;
-}
-
 void LibcameraCamera::Impl::failure(const std::string& why) {
   uint64_t n;
   {
@@ -391,13 +381,13 @@ void LibcameraCamera::Impl::run(const FrameSink& sink) {
   int64_t lost_at = 0;
   int failed_opens = 0;
   auto back_off = [&] {
-    const bool go_on = wait(backoff_ms * kMs);
+    const bool go_on = capture.wait(backoff_ms * kMs);
     backoff_ms = std::min<int64_t>(backoff_ms * 2, rig.reconnect_max_ms);
     return go_on;
   };
-  while (!stopping) {
+  while (!capture.stopping()) {
     if (!conn) {
-      state = lost_before ? DriverState::Reconnecting : DriverState::Opening;
+      capture.state = lost_before ? DriverState::Reconnecting : DriverState::Opening;
       try {
         conn = open();
       } catch (const std::exception& e) {
@@ -429,10 +419,10 @@ void LibcameraCamera::Impl::run(const FrameSink& sink) {
     lost_before = false;
     backoff_ms = rig.reconnect_initial_ms;
     failed_opens = 0;
-    state = DriverState::Streaming;
+    capture.state = DriverState::Streaming;
     const std::string why = pump(sink);
     if (why.empty()) break;  // stopped
-    state = DriverState::Stalled;
+    capture.state = DriverState::Stalled;
     spdlog::warn("{}: stalled ({}); reconnecting", name, why);
     teardown();
     lost_before = true;
@@ -445,12 +435,12 @@ void LibcameraCamera::Impl::run(const FrameSink& sink) {
 std::string LibcameraCamera::Impl::pump(const FrameSink& sink) {
   const int64_t stall_ns = rig.stall_timeout_ms * kMs;
   last_completion_ns = now_ns();
-  while (!stopping) {
+  while (!capture.stopping()) {
     std::deque<Frame> batch;
     {
       std::unique_lock lock(queue_mutex);
       queue_cv.wait_for(lock, std::chrono::milliseconds(100),
-                        [&] { return !queue.empty() || stopping || lost || requeue_error != 0; });
+                        [&] { return !queue.empty() || capture.stopping() || lost || requeue_error != 0; });
       batch.swap(queue);
     }
     for (auto& f : batch) {
@@ -500,32 +490,18 @@ std::string LibcameraCamera::describe() const {
 }
 
 void LibcameraCamera::start(FrameSink sink) {
-  if (impl_->thread.joinable()) return;
-  impl_->stopping = false;
-  impl_->state = DriverState::Opening;
-  impl_->thread = std::thread([this, sink = std::move(sink)] {
-    impl_->run(sink);
-    impl_->state = DriverState::Stopped;
-  });
+  impl_->capture.start([this, sink = std::move(sink)] { impl_->run(sink); });
 }
 
 void LibcameraCamera::stop() {
-  if (!impl_->thread.joinable()) return;
-  {
-    std::lock_guard lock(impl_->wait_mutex);
-    impl_->stopping = true;
-  }
-  impl_->wait_cv.notify_all();
-  {
+  impl_->capture.stop([this] {  // the loop may wait for frames, too
     std::lock_guard lock(impl_->queue_mutex);
     impl_->queue_cv.notify_all();
-  }
-  impl_->thread.join();
-  impl_->state = DriverState::Stopped;
+  });
 }
 
 DriverState LibcameraCamera::state() const {
-  return impl_->state;
+  return impl_->capture.state;
 }
 
 DriverCounters LibcameraCamera::counters() const {

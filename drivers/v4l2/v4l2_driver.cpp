@@ -17,6 +17,7 @@
 #include <thread>
 
 #include "common/types/error.hpp"
+#include "drivers/capture_thread.hpp"
 #include "drivers/v4l2/v4l2_formats.hpp"
 
 namespace stipple::drivers {
@@ -93,7 +94,7 @@ class V4l2Source {
   std::string describe(Side side) const;
   void start(Side side, CameraDriver::FrameSink sink);
   void stop();
-  DriverState state() const { return state_; }
+  DriverState state() const { return capture_.state; }
   DriverCounters counters(Side side) const;
 
  private:
@@ -110,7 +111,6 @@ class V4l2Source {
   std::string handle(Connection& c, const v4l2_buffer& b);
   void recover_buffers(Connection& c);
   void failure(const std::string& why);
-  bool wait(int64_t ns);  // false when stopped
 
   V4l2CameraOptions cam_;
   V4l2RigOptions rig_;
@@ -124,11 +124,7 @@ class V4l2Source {
   std::mutex control_mutex_;          // start() / stop() of the views
   std::array<CameraDriver::FrameSink, 2> sinks_;
   std::array<bool, 2> started_{false, false};
-  std::thread thread_;
-  std::atomic<bool> stopping_{false};
-  std::mutex wait_mutex_;
-  std::condition_variable wait_cv_;
-  std::atomic<DriverState> state_{DriverState::Stopped};
+  CaptureThread capture_;
 
   mutable std::mutex counters_mutex_;
   DriverCounters counters_;              // device-wide (delivered unused)
@@ -377,33 +373,20 @@ void V4l2Source::close(std::unique_ptr<Connection>& c) {
 
 void V4l2Source::start(Side side, CameraDriver::FrameSink sink) {
   std::lock_guard lock(control_mutex_);
-  if (thread_.joinable()) return;
+  if (capture_.running()) return;
   const auto i = static_cast<size_t>(side);
   sinks_[i] = std::move(sink);
   started_[i] = true;
   for (Side s : sides_)
     if (!started_[static_cast<size_t>(s)]) return;  // side by side: the other half starts the thread
-  stopping_ = false;
-  state_ = DriverState::Opening;
-  thread_ = std::thread([this] {
-    run();
-    state_ = DriverState::Stopped;
-  });
+  capture_.start([this] { run(); });
 }
 
 void V4l2Source::stop() {
   std::lock_guard lock(control_mutex_);
   started_ = {false, false};
-  if (thread_.joinable()) {
-    {
-      std::lock_guard wl(wait_mutex_);
-      stopping_ = true;
-    }
-    wait_cv_.notify_all();
-    thread_.join();
-  }
+  capture_.stop();
   sinks_ = {};
-  state_ = DriverState::Stopped;
 }
 
 DriverCounters V4l2Source::counters(Side side) const {
@@ -411,12 +394,6 @@ DriverCounters V4l2Source::counters(Side side) const {
   DriverCounters c = counters_;
   c.delivered = delivered_[static_cast<size_t>(side)];
   return c;
-}
-
-bool V4l2Source::wait(int64_t ns) {
-  std::unique_lock lock(wait_mutex_);
-  wait_cv_.wait_for(lock, std::chrono::nanoseconds(ns), [&] { return stopping_.load(); });
-  return !stopping_;
 }
 
 void V4l2Source::failure(const std::string& why) {
@@ -444,13 +421,13 @@ void V4l2Source::run() {
   int64_t lost_at = 0;
   int failed_opens = 0;
   auto back_off = [&] {
-    const bool go_on = wait(backoff_ms * kMs);
+    const bool go_on = capture_.wait(backoff_ms * kMs);
     backoff_ms = std::min<int64_t>(backoff_ms * 2, rig_.reconnect_max_ms);
     return go_on;
   };
-  while (!stopping_) {
+  while (!capture_.stopping()) {
     if (!conn_) {
-      state_ = lost_before ? DriverState::Reconnecting : DriverState::Opening;
+      capture_.state = lost_before ? DriverState::Reconnecting : DriverState::Opening;
       try {
         conn_ = open();
       } catch (const std::exception& e) {
@@ -483,10 +460,10 @@ void V4l2Source::run() {
     lost_before = false;
     backoff_ms = rig_.reconnect_initial_ms;
     failed_opens = 0;
-    state_ = DriverState::Streaming;
+    capture_.state = DriverState::Streaming;
     const std::string why = pump(*conn_);
     if (why.empty()) break;  // stopped
-    state_ = DriverState::Stalled;
+    capture_.state = DriverState::Stalled;
     spdlog::warn("{}: stalled ({}); reconnecting", name_, why);
     close(conn_);
     lost_before = true;
@@ -500,7 +477,7 @@ void V4l2Source::run() {
 std::string V4l2Source::pump(Connection& c) {
   const int64_t stall_ns = rig_.stall_timeout_ms * kMs;
   int64_t last_frame = now_ns();
-  while (!stopping_) {
+  while (!capture_.stopping()) {
     pollfd p{c.fd, POLLIN, 0};
     const int r = sys_->poll(&p, 1, kPollMs);
     if (r < 0 && errno != EINTR) return "poll: " + errno_text(errno);

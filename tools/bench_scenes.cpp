@@ -1,5 +1,7 @@
 #include "tools/bench_scenes.hpp"
 
+#include <fmt/format.h>
+
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
@@ -22,25 +24,15 @@ void write_aloe(const fs::path& dir, int scale) {
     cv::resize(l, l, cv::Size(l.cols / scale, l.rows / scale), 0, 0, cv::INTER_AREA);
     cv::resize(r, r, cv::Size(r.cols / scale, r.rows / scale), 0, 0, cv::INTER_AREA);
   }
+  // The stated calibration, written as Middlebury's calib.txt would be (a rectified
+  // pair: cam0, cam1, doffs, baseline) and read by the same parser.
   const double focal = kAloeFocal / scale, doffs = kAloeDoffs / scale;
-  StereoCalibration c;
-  c.image_size = l.size();
-  const double cx0 = (l.cols - 1) / 2.0, cy = (l.rows - 1) / 2.0, cx1 = cx0 + doffs;
-  c.M1 = (cv::Mat_<double>(3, 3) << focal, 0, cx0, 0, focal, cy, 0, 0, 1);
-  c.M2 = (cv::Mat_<double>(3, 3) << focal, 0, cx1, 0, focal, cy, 0, 0, 1);
-  c.D1 = cv::Mat::zeros(1, 5, CV_64F);
-  c.D2 = cv::Mat::zeros(1, 5, CV_64F);
-  c.R = cv::Mat::eye(3, 3, CV_64F);
-  c.T = (cv::Mat_<double>(3, 1) << -kAloeBaseline, 0, 0);
-  c.R1 = cv::Mat::eye(3, 3, CV_64F);
-  c.R2 = cv::Mat::eye(3, 3, CV_64F);
-  c.P1 = cv::Mat::zeros(3, 4, CV_64F);
-  c.M1.copyTo(c.P1(cv::Rect(0, 0, 3, 3)));
-  c.P2 = cv::Mat::zeros(3, 4, CV_64F);
-  c.M2.copyTo(c.P2(cv::Rect(0, 0, 3, 3)));
-  c.P2.at<double>(0, 3) = -focal * kAloeBaseline;
-  c.Q = (cv::Mat_<double>(4, 4) << 1, 0, 0, -cx0, 0, 1, 0, -cy, 0, 0, 0, focal, 0, 0, 1 / kAloeBaseline,
-         doffs / kAloeBaseline);
+  const double cx0 = (l.cols - 1) / 2.0, cy = (l.rows - 1) / 2.0;
+  const StereoCalibration c = drivers::parse_middlebury_calibration(
+      fmt::format("cam0=[{0} 0 {1}; 0 {0} {2}; 0 0 1]\ncam1=[{0} 0 {3}; 0 {0} {2}; 0 0 1]\ndoffs={4}\n"
+                  "baseline={5}\nwidth={6}\nheight={7}\nndisp={8}\n",
+                  focal, cx0, cy, cx0 + doffs, doffs, 1000 * kAloeBaseline, l.cols, l.rows, kAloeDisparities / scale),
+      "the Aloe pair's stated calibration");
   drivers::CaptureManifest m;
   m.rig = "aloe";
   m.num_disparities = (kAloeDisparities / scale + 15) / 16 * 16;

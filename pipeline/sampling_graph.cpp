@@ -44,33 +44,68 @@ SamplingGraph::SamplingGraph(const Surface& s, int k) : k_(std::max(1, k)), fine
   const int bw = k_ > 1 ? W / k_ : 0, bh = k_ > 1 ? H / k_ : 0;
   // Simple blocks first, in raster order; block_node[by * bw + bx] is the node or -1.
   std::vector<int> block_node(static_cast<size_t>(bw) * bh, -1);
+  std::vector<int> local(static_cast<size_t>(k_) * k_), parent(local.size());  // union-find of a block's pixels
+  std::vector<int> members;
+  std::vector<uint8_t> count;  // per simple block node: its POI pixels
   for (int by = 0; by < bh; ++by)
     for (int bx = 0; bx < bw; ++bx) {
-      bool simple = true;
-      int rep = -1, rank = -1;
-      double best = 0;
-      const double cx = bx * k_ + (k_ - 1) / 2.0, cy = by * k_ + (k_ - 1) / 2.0;
-      for (int v = by * k_; v < (by + 1) * k_ && simple; ++v)
-        for (int u = bx * k_; u < (bx + 1) * k_; ++u) {
+      const int u0 = bx * k_, v0 = by * k_;
+      // Simple: the block's POI pixels joined to each other inside it. Most blocks
+      // are whole (every pixel, every inner edge); the others (holes) are checked
+      // with a union-find over their pixels.
+      bool whole = true;
+      for (int v = v0; v < v0 + k_ && whole; ++v)
+        for (int u = u0; u < u0 + k_; ++u) {
           const int p = v * W + u;
-          if (!g.in_poi(p) || (u + 1 < (bx + 1) * k_ && !g.joined(p, 0)) ||
-              (v + 1 < (by + 1) * k_ && !g.joined(p, 2))) {
-            simple = false;
+          if (!g.in_poi(p) || (u + 1 < u0 + k_ && !g.joined(p, 0)) || (v + 1 < v0 + k_ && !g.joined(p, 2))) {
+            whole = false;
             break;
           }
-          const int r = classified ? s.classes.at<uint8_t>(v, u) : 0;  // corner 2 > sharp 1 > smooth 0
-          const double d2 = (u - cx) * (u - cx) + (v - cy) * (v - cy);
-          if (r > rank || (r == rank && d2 < best)) {
-            rep = p;
-            rank = r;
-            best = d2;
+        }
+      members.clear();
+      for (int v = v0; v < v0 + k_; ++v)
+        for (int u = u0; u < u0 + k_; ++u) {
+          const int p = v * W + u;
+          local[static_cast<size_t>((v - v0) * k_ + (u - u0))] = g.in_poi(p) ? static_cast<int>(members.size()) : -1;
+          if (g.in_poi(p)) members.push_back(p);
+        }
+      if (members.empty()) continue;
+      if (!whole) {
+        auto root = [&](int m) {
+          while (parent[static_cast<size_t>(m)] != m) m = parent[static_cast<size_t>(m)];
+          return m;
+        };
+        for (size_t m = 0; m < members.size(); ++m) parent[m] = static_cast<int>(m);
+        size_t groups = members.size();
+        for (size_t m = 0; m < members.size(); ++m) {
+          const int lu = members[m] % W - u0, lv = members[m] / W - v0;
+          for (size_t dir = 0; dir < 4; ++dir) {
+            const int nu = lu + PoiGraph::kDu[dir], nv = lv + PoiGraph::kDv[dir];
+            if (nu < 0 || nu >= k_ || nv >= k_ || !g.joined(members[m], static_cast<int>(dir))) continue;
+            const int a = root(static_cast<int>(m)), b = root(local[static_cast<size_t>(nv * k_ + nu)]);
+            if (a != b) parent[static_cast<size_t>(a)] = b, --groups;
           }
         }
-      if (!simple) continue;
+        if (groups != 1) continue;
+      }
+      int rep = -1, rank = -1;
+      double best = 0;
+      const double cx = u0 + (k_ - 1) / 2.0, cy = v0 + (k_ - 1) / 2.0;
+      for (int p : members) {
+        const int u = p % W, v = p / W;
+        const int r = classified ? s.classes.at<uint8_t>(v, u) : 0;  // corner 2 > sharp 1 > smooth 0
+        const double d2 = (u - cx) * (u - cx) + (v - cy) * (v - cy);
+        if (r > rank || (r == rank && d2 < best)) {
+          rep = p;
+          rank = r;
+          best = d2;
+        }
+      }
       const int node = static_cast<int>(pixel_.size());
       block_node[static_cast<size_t>(by * bw + bx)] = node;
       pixel_.push_back(rep);
-      for (int v = by * k_; v < (by + 1) * k_; ++v) std::fill_n(node_of_.begin() + v * W + bx * k_, k_, node);
+      count.push_back(static_cast<uint8_t>(members.size()));
+      for (int p : members) node_of_[static_cast<size_t>(p)] = node;
     }
   simple_ = pixel_.size();
   for (int p = 0; p < W * H; ++p)
@@ -91,7 +126,7 @@ SamplingGraph::SamplingGraph(const Surface& s, int k) : k_(std::max(1, k)), fine
       const cv::Vec3f c = (pts[p + 1] - o).cross(pts[p + W] - o);
       a = std::sqrt(c.dot(c));
     }
-    area_[node] = a * static_cast<float>(node < simple_ ? k_ * k_ : 1);
+    area_[node] = a * static_cast<float>(node < simple_ ? count[node] : 1);
   }
   if (k_ == 1) return;  // edges: the surface's graph's
 
@@ -114,17 +149,25 @@ SamplingGraph::SamplingGraph(const Surface& s, int k) : k_(std::max(1, k)), fine
         const int b = block_node[static_cast<size_t>(ny * bw + nx)];
         if (b < 0) continue;
         // Joined across the border: a fine edge in the same direction from one of A's
-        // pixels on the side (or corner) facing B.
+        // pixels on the side (or corner) facing B; failing that (holes), any fine edge
+        // from A's side into B or, to the right, from B's side into A.
+        const int x0 = bx * k_, x1 = (bx + 1) * k_ - 1, y0 = by * k_, y1 = (by + 1) * k_ - 1;
         bool joined = false;
         if (d == 0 || d == 2) {
-          for (int i = 0; i < k_ && !joined; ++i) {
-            const int u = d == 0 ? (bx + 1) * k_ - 1 : bx * k_ + i, v = d == 0 ? by * k_ + i : (by + 1) * k_ - 1;
-            joined = g.joined(v * W + u, d);
-          }
+          for (int i = 0; i < k_ && !joined; ++i) joined = g.joined(d == 0 ? (y0 + i) * W + x1 : y1 * W + x0 + i, d);
         } else {
-          const int u = d == 1 ? bx * k_ : (bx + 1) * k_ - 1, v = (by + 1) * k_ - 1;
-          joined = g.joined(v * W + u, d);
+          joined = g.joined(y1 * W + (d == 1 ? x0 : x1), d);
         }
+        auto into = [&](int p, int to) {
+          for (size_t e = 0; e < 4; ++e)
+            if (g.joined(p, static_cast<int>(e)) &&
+                node_of_[static_cast<size_t>(p + PoiGraph::kDv[e] * W + PoiGraph::kDu[e])] == to)
+              return true;
+          return false;
+        };
+        if (!joined && (d == 0 || d == 2))
+          for (int i = 0; i < k_ && !joined; ++i)
+            joined = d == 0 ? into((y0 + i) * W + x1, b) || into((y0 + i) * W + x1 + 1, a) : into(y1 * W + x0 + i, b);
         if (!joined) continue;
         const float l = distance(pts[pixel_[static_cast<size_t>(a)]], pts[pixel_[static_cast<size_t>(b)]]);
         keep(slots[static_cast<size_t>(a)], b, l);

@@ -1,13 +1,13 @@
 #include "pipeline/fast_sampler.hpp"
 
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <functional>
 #include <limits>
 #include <opencv2/core.hpp>
 #include <tuple>
-#include <unordered_map>
 
 namespace stipple::pipeline {
 namespace {
@@ -281,43 +281,60 @@ std::vector<char> fine_conflicts(const Surface& surface, const SamplingGraph& g,
   const size_t m = samples.size();
   std::vector<char> out(m, 0);
   if (g.block_size() == 1 || m < 2) return out;  // the graph is the full-resolution graph: exact already
-  const int W = surface.poi.cols;
   float f_max = 0;
   for (int node : samples) f_max = std::max(f_max, f[static_cast<size_t>(node)]);
   const double cell = 2.0 * s * f_max;
-  auto point = [&](size_t i) {
-    const int p = g.pixel(samples[i]);
-    return surface.points.at<cv::Vec3f>(p / W, p % W);
+  // Each sample's point and cell. A hash grid of cells 2 s f_max wide, as a table of
+  // lists: a sample is listed in its cell's slot; cells that share a slot only add
+  // candidates the 3D test removes.
+  const auto* pts = surface.points.ptr<cv::Vec3f>(0);
+  std::vector<cv::Vec3f> point(m);
+  std::vector<std::array<int64_t, 3>> cell_of(m);
+  for (size_t i = 0; i < m; ++i) {
+    point[i] = pts[g.pixel(samples[i])];
+    for (int c = 0; c < 3; ++c)
+      cell_of[i][static_cast<size_t>(c)] = static_cast<int64_t>(std::floor(point[i][c] / cell));
+  }
+  size_t slots = 1;
+  while (slots < 4 * m) slots *= 2;
+  auto slot = [&](const std::array<int64_t, 3>& c, int dx, int dy, int dz) {
+    const auto h = (static_cast<uint64_t>(c[0] + dx) * 73856093) ^ (static_cast<uint64_t>(c[1] + dy) * 19349663) ^
+                   (static_cast<uint64_t>(c[2] + dz) * 83492791);
+    return static_cast<size_t>(h & (slots - 1));
   };
-  auto key = [&](const cv::Vec3f& x, int dx, int dy, int dz) {
-    const auto c = [&](float v, int d) { return static_cast<int64_t>(std::floor(v / cell)) + d; };
-    return (c(x[0], dx) * 73856093) ^ (c(x[1], dy) * 19349663) ^ (c(x[2], dz) * 83492791);
-  };
-  std::unordered_multimap<int64_t, size_t> grid;
-  grid.reserve(2 * m);
-  for (size_t i = 0; i < m; ++i) grid.emplace(key(point(i), 0, 0, 0), i);
+  std::vector<int> head(slots, -1), next(m, -1);
+  for (size_t i = 0; i < m; ++i) {
+    int& h = head[slot(cell_of[i], 0, 0, 0)];
+    next[i] = h;
+    h = static_cast<int>(i);
+  }
   GeodesicSearch search(surface.graph);
   for (size_t i = 0; i < m; ++i) {
     if (out[i]) continue;
-    const cv::Vec3f a = point(i);
+    const cv::Vec3f a = point[i];
     const float fa = f[static_cast<size_t>(samples[i])];
+    // The 27 cells around, each slot once.
+    std::array<size_t, 27> near{};
+    size_t k = 0;
     for (int dx = -1; dx <= 1; ++dx)
       for (int dy = -1; dy <= 1; ++dy)
-        for (int dz = -1; dz <= 1; ++dz) {
-          auto range = grid.equal_range(key(a, dx, dy, dz));
-          for (auto it = range.first; it != range.second; ++it) {
-            const size_t j = it->second;
-            if (j <= i || out[j]) continue;
-            const float limit = s * (fa + f[static_cast<size_t>(samples[j])]);
-            const cv::Vec3f d = point(j) - a;
-            if (d.dot(d) >= limit * limit) continue;
-            ++r.suspicious;
-            if (search.within(g.pixel(samples[i]), g.pixel(samples[j]), limit, surface.points)) {
-              ++r.conflicts;
-              out[j] = 1;  // the later one: samples are in acceptance (feature) order
-            }
-          }
+        for (int dz = -1; dz <= 1; ++dz) near[k++] = slot(cell_of[i], dx, dy, dz);
+    std::sort(near.begin(), near.end());
+    for (size_t c = 0; c < near.size(); ++c) {
+      if (c > 0 && near[c] == near[c - 1]) continue;
+      for (int jj = head[near[c]]; jj >= 0; jj = next[static_cast<size_t>(jj)]) {
+        const auto j = static_cast<size_t>(jj);
+        if (j <= i || out[j]) continue;
+        const float limit = s * (fa + f[static_cast<size_t>(samples[j])]);
+        const cv::Vec3f d = point[j] - a;
+        if (d.dot(d) >= limit * limit) continue;
+        ++r.suspicious;
+        if (search.within(g.pixel(samples[i]), g.pixel(samples[j]), limit, surface.points)) {
+          ++r.conflicts;
+          out[j] = 1;  // the later one: samples are in acceptance (feature) order
         }
+      }
+    }
   }
   return out;
 }

@@ -95,8 +95,9 @@ double PoiGraph::median_horizontal_edge() const {
 
 GeodesicSearch::GeodesicSearch(const PoiGraph& graph)
     : g_(graph),
-      dist_(static_cast<size_t>(graph.width()) * static_cast<size_t>(graph.height())),
-      stamp_(dist_.size(), 0) {}
+      dist_(std::make_unique_for_overwrite<float[]>(static_cast<size_t>(graph.width()) *
+                                                    static_cast<size_t>(graph.height()))),
+      stamp_(static_cast<size_t>(graph.width()) * static_cast<size_t>(graph.height()), 0) {}
 
 bool GeodesicSearch::within(int source, int target, float limit, const cv::Mat& points) {
   const auto* pts = points.ptr<cv::Vec3f>(0);

@@ -9,6 +9,7 @@
 // touch all of them at once); the four backward ones read the neighbour's entry.
 #include <array>
 #include <cstdint>
+#include <memory>
 #include <opencv2/core/mat.hpp>
 #include <vector>
 
@@ -96,7 +97,7 @@ class GeodesicSearch {
     bool operator>(const Item& o) const { return d > o.d; }
   };
   const PoiGraph& g_;
-  std::vector<float> dist_;
+  std::unique_ptr<float[]> dist_;  // meaningful where stamp_ is now_: never cleared
   std::vector<uint32_t> stamp_;
   uint32_t now_ = 0;
   std::vector<Item> heap_;

@@ -8,6 +8,7 @@
 #include <limits>
 #include <opencv2/core.hpp>
 #include <tuple>
+#include <unordered_map>
 
 namespace stipple::pipeline {
 namespace {

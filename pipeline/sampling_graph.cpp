@@ -50,26 +50,39 @@ SamplingGraph::SamplingGraph(const Surface& s, int k) : k_(std::max(1, k)), fine
   for (int by = 0; by < bh; ++by)
     for (int bx = 0; bx < bw; ++bx) {
       const int u0 = bx * k_, v0 = by * k_;
-      // Simple: the block's POI pixels joined to each other inside it. Most blocks
-      // are whole (every pixel, every inner edge); the others (holes) are checked
-      // with a union-find over their pixels.
+      // One scan: the POI pixels (local index, or -1), whether the block is whole
+      // (every pixel, every inner right and down edge), and the representative: the
+      // highest class (corner 2 > sharp 1 > smooth 0), then the nearest to the centre.
+      members.clear();
       bool whole = true;
-      for (int v = v0; v < v0 + k_ && whole; ++v)
+      int rep = -1, rank = -1;
+      double best = 0;
+      const double cx = u0 + (k_ - 1) / 2.0, cy = v0 + (k_ - 1) / 2.0;
+      for (int v = v0; v < v0 + k_; ++v) {
+        const uint8_t* cls = classified ? s.classes.ptr<uint8_t>(v) : nullptr;
         for (int u = u0; u < u0 + k_; ++u) {
           const int p = v * W + u;
-          if (!g.in_poi(p) || (u + 1 < u0 + k_ && !g.joined(p, 0)) || (v + 1 < v0 + k_ && !g.joined(p, 2))) {
+          int& l = local[static_cast<size_t>((v - v0) * k_ + (u - u0))];
+          if (!g.in_poi(p)) {
+            l = -1;
             whole = false;
-            break;
+            continue;
+          }
+          l = static_cast<int>(members.size());
+          members.push_back(p);
+          whole = whole && (u + 1 == u0 + k_ || g.joined(p, 0)) && (v + 1 == v0 + k_ || g.joined(p, 2));
+          const int r = cls ? cls[u] : 0;
+          const double d2 = (u - cx) * (u - cx) + (v - cy) * (v - cy);
+          if (r > rank || (r == rank && d2 < best)) {
+            rep = p;
+            rank = r;
+            best = d2;
           }
         }
-      members.clear();
-      for (int v = v0; v < v0 + k_; ++v)
-        for (int u = u0; u < u0 + k_; ++u) {
-          const int p = v * W + u;
-          local[static_cast<size_t>((v - v0) * k_ + (u - u0))] = g.in_poi(p) ? static_cast<int>(members.size()) : -1;
-          if (g.in_poi(p)) members.push_back(p);
-        }
+      }
       if (members.empty()) continue;
+      // Simple: the POI pixels joined to each other inside the block. A block with
+      // holes or inner cuts is checked with a union-find over its pixels.
       if (!whole) {
         auto root = [&](int m) {
           while (parent[static_cast<size_t>(m)] != m) m = parent[static_cast<size_t>(m)];
@@ -87,19 +100,6 @@ SamplingGraph::SamplingGraph(const Surface& s, int k) : k_(std::max(1, k)), fine
           }
         }
         if (groups != 1) continue;
-      }
-      int rep = -1, rank = -1;
-      double best = 0;
-      const double cx = u0 + (k_ - 1) / 2.0, cy = v0 + (k_ - 1) / 2.0;
-      for (int p : members) {
-        const int u = p % W, v = p / W;
-        const int r = classified ? s.classes.at<uint8_t>(v, u) : 0;  // corner 2 > sharp 1 > smooth 0
-        const double d2 = (u - cx) * (u - cx) + (v - cy) * (v - cy);
-        if (r > rank || (r == rank && d2 < best)) {
-          rep = p;
-          rank = r;
-          best = d2;
-        }
       }
       const int node = static_cast<int>(pixel_.size());
       block_node[static_cast<size_t>(by * bw + bx)] = node;

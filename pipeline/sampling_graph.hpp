@@ -1,9 +1,10 @@
 #pragma once
 // The fast sampler's multi-resolution geodesic graph. The image is cut into k x k
-// blocks; a block that is simple — all its pixels in the POI and joined to each other
-// by uncut edges — becomes one node, standing for one representative pixel (a corner
-// pixel if it has one, else a sharp one, else its centre). Every pixel of any other
-// block (at discontinuities, holes, POI borders) stays a node of its own. An edge
+// blocks; a block that is simple — its POI pixels joined to each other by uncut edges
+// inside the block (small holes allowed) — becomes one node, standing for one
+// representative pixel (a corner pixel if it has one, else a sharp one, else the one
+// nearest its centre). Every pixel of any other block (a cut or a hole that splits
+// it) stays a node of its own. An edge
 // joins two nodes wherever a fine edge joins two of their pixels; its length is the
 // fine edge's plus, on each side, the 3D distance from the node's representative to
 // the pixel it leaves from. So the graph separates only what the fine graph

@@ -98,8 +98,13 @@ size_t check_capture(const fs::path& dir, bool allow_temporaries) {
     const FramePair p = drivers::read_pair(cap, i);
     EXPECT_TRUE(same(p.left.image, source_pair().left.image)) << dir << " pair " << i;
     EXPECT_TRUE(same(p.right.image, source_pair().right.image)) << dir << " pair " << i;
-    EXPECT_EQ(m.pairs[i].capture_id, i) << "the looped source's capture ids are 0, 1, 2, ...";
-    if (i) {
+    // The rig's capture ids, kept: the looped source numbers 0, 1, 2, ... The recorder
+    // drops the newest pairs while writing lags (the replay of a decoded loop outruns
+    // the PNG encoder), so ids may skip, never repeat or go back.
+    if (i == 0) {
+      EXPECT_EQ(m.pairs[i].capture_id, 0u);
+    } else {
+      EXPECT_GT(m.pairs[i].capture_id, m.pairs[i - 1].capture_id);
       EXPECT_GT(m.pairs[i].left.frame_id, m.pairs[i - 1].left.frame_id);
       EXPECT_GT(m.pairs[i].left.timestamp_ns, m.pairs[i - 1].left.timestamp_ns);
     }

@@ -26,17 +26,12 @@ struct Neighbour {
 
 class DartPass {
  public:
-  explicit DartPass(const SamplingGraph& g) : g_(g) {
-    cells_.assign(g.size(), {kInf, -1});
-    blocked_.assign(g.size(), 0);
-  }
+  explicit DartPass(const SamplingGraph& g) : g_(g) { cells_.assign(g.size(), {kInf, -1}); }
 
   // Throws every dart once at scale s; returns the accepted nodes.
-  std::vector<int> run(const std::vector<int>& darts, const std::vector<float>& f, float f_min, float f_max, float s,
+  std::vector<int> run(const std::vector<int>& darts, const std::vector<float>& f, float f_max, float s,
                        const CancelToken* cancel, bool& cancelled) {
     std::fill(cells_.begin(), cells_.end(), Cell{kInf, -1});
-    std::fill(blocked_.begin(), blocked_.end(), 0);
-    blocked_below_ = s * f_min;
     std::vector<int> samples;
     neighbours_.clear();
     sf_.clear();
@@ -48,8 +43,7 @@ class DartPass {
       }
       const int p = darts[i];
       const float sp = s * f[static_cast<size_t>(p)];
-      if (blocked_[static_cast<size_t>(p)] || cells_[static_cast<size_t>(p)].field < sp)
-        continue;  // within s (f_p + f_q) of some q
+      if (cells_[static_cast<size_t>(p)].field < sp) continue;  // within s (f_p + f_q) of some q
       const int id = static_cast<int>(samples.size());
       samples.push_back(p);
       neighbours_.emplace_back();
@@ -80,7 +74,6 @@ class DartPass {
     heap_.clear();
     contacts_.clear();
     cells_[static_cast<size_t>(source)] = {start, id};
-    blocked_[static_cast<size_t>(source)] = 1;
     heap_.push_back({start, source});
     const float s_id = -start;
     while (!heap_.empty()) {
@@ -95,7 +88,6 @@ class DartPass {
         const int other = c.owner;
         if (val < c.field && val < cap) {
           c = {val, id};
-          if (val < blocked_below_) blocked_[static_cast<size_t>(q)] = 1;
           heap_.push_back({val, q});
           std::push_heap(heap_.begin(), heap_.end(), std::greater<>{});
         } else if (other >= 0 && other != id) {
@@ -135,10 +127,6 @@ class DartPass {
     int owner;
   };
   std::vector<Cell> cells_;
-  // Per node: G < s f_min, so every dart there conflicts. Darts come in random order;
-  // this byte array stays in cache where the cells would not.
-  std::vector<uint8_t> blocked_;
-  float blocked_below_ = 0;
   std::vector<Item> heap_;
   std::vector<Neighbour> contacts_;
   std::vector<float> sf_;  // per sample: s f
@@ -351,11 +339,10 @@ FastResult fast_sample(const Surface& surface, const SamplingGraph& g, const std
     r.nodes = darts;
     return r;
   }
-  float f_min = kInf, f_max = 0;
+  float f_max = 0;
   double weighted_area = 0;  // sum of a / f^2: what N disks of radius s f cover, up to s^2
   for (int p : darts) {
     const double fp = f[static_cast<size_t>(p)];
-    f_min = std::min(f_min, static_cast<float>(fp));
     f_max = std::max(f_max, static_cast<float>(fp));
     weighted_area += g.area(p) / (fp * fp);
   }
@@ -365,7 +352,7 @@ FastResult fast_sample(const Surface& surface, const SamplingGraph& g, const std
   std::vector<int> samples;
   for (int attempt = 0; attempt < 6; ++attempt) {
     ++r.passes;
-    samples = pass.run(darts, f, f_min, f_max, static_cast<float>(s), cancel, r.cancelled);
+    samples = pass.run(darts, f, f_max, static_cast<float>(s), cancel, r.cancelled);
     if (r.cancelled) return r;
     if (samples.size() >= want) break;
     // Short: the count goes as 1 / s^2; aim at the surplus again.

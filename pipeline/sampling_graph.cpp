@@ -46,7 +46,7 @@ SamplingGraph::SamplingGraph(const Surface& s, int k) : k_(std::max(1, k)), fine
   std::vector<int> block_node(static_cast<size_t>(bw) * bh, -1);
   std::vector<int> local(static_cast<size_t>(k_) * k_), parent(local.size());  // union-find of a block's pixels
   std::vector<int> members;
-  std::vector<uint8_t> count;  // per simple block node: its POI pixels
+  std::vector<uint16_t> count;  // per simple block node: its POI pixels (up to 16 x 16)
   for (int by = 0; by < bh; ++by)
     for (int bx = 0; bx < bw; ++bx) {
       const int u0 = bx * k_, v0 = by * k_;
@@ -104,7 +104,7 @@ SamplingGraph::SamplingGraph(const Surface& s, int k) : k_(std::max(1, k)), fine
       const int node = static_cast<int>(pixel_.size());
       block_node[static_cast<size_t>(by * bw + bx)] = node;
       pixel_.push_back(rep);
-      count.push_back(static_cast<uint8_t>(members.size()));
+      count.push_back(static_cast<uint16_t>(members.size()));
       for (int p : members) node_of_[static_cast<size_t>(p)] = node;
     }
   simple_ = pixel_.size();
@@ -131,8 +131,8 @@ SamplingGraph::SamplingGraph(const Surface& s, int k) : k_(std::max(1, k)), fine
   if (k_ == 1) return;  // edges: the surface's graph's
 
   // Edges. Between two neighbouring simple blocks (joined across their border): the
-  // chord between their representatives — both blocks are all surface, joined inside,
-  // so the chord is the short path through them (and never longer than the fine one:
+  // chord between their representatives — both blocks are surface joined inside (small
+  // holes at most), so the chord is about the short path through them (and never longer than the fine one:
   // the full-resolution check guards the other side). In one of eight slots. An edge
   // with a pixel node on one end lives in that pixel's list (at most eight
   // neighbours), its length the fine edge's plus the chord from the block's

@@ -537,7 +537,8 @@ wire::StatusReport Service::make_status(bool advance) {
     s.cameras.push_back({i == 0 ? "left" : "right", rs.cameras[i].name, drivers::to_string(rs.cameras[i].state),
                          driver_counters(rs.cameras[i].counters)});
   const int64_t last = last_pair_ns_;
-  s.since_last_pair_s = last ? static_cast<double>(now - last) / 1e9 : -1;
+  // The capture thread may stamp a pair after `now` was read: that pair is 0 s old, not negative.
+  s.since_last_pair_s = last ? static_cast<double>(std::max<int64_t>(now - last, 0)) / 1e9 : -1;
   const double quiet_s = last ? s.since_last_pair_s : s.uptime_s;
   s.stalled = !finished && quiet_s * 1000 > stall_timeout_ms_;
   s.state = reloading_ ? "reloading" : finished ? "finished" : s.stalled ? "stalled" : last ? "running" : "starting";

@@ -138,7 +138,10 @@ cv::Vec3d tensor_eigenvalues(double xx, double xy, double xz, double yy, double 
   const double c1 = xx * yy + xx * zz + yy * zz - xy * xy - xz * xz - yz * yz;
   const double c0 = xx * (yy * zz - yz * yz) - xy * (xy * zz - yz * xz) + xz * (xy * yz - yy * xz);
   if (c2 <= 0) return {0, 0, 0};
-  double l = c2;
+  // Start from c2 - c1 / c2: still an upper bound of l1 (c1 / c2 <= l2 + l3, as
+  // (l2 + l3)^2 >= l2 l3), and within O((l2 + l3)^2 / c2) of it, so on the nearly flat
+  // windows that make up most of a surface Newton needs one or two steps, not six.
+  double l = c2 - std::max(0.0, c1) / c2;
   for (int i = 0; i < 50; ++i) {
     const double p = ((l - c2) * l + c1) * l - c0;
     const double dp = (3 * l - 2 * c2) * l + c1;

@@ -45,7 +45,7 @@ int branches(const cv::Mat& skeleton, int u, int v);
 
 // Eigenvalues l1 >= l2 >= l3 (clamped at 0) of the symmetric positive semi-definite
 // matrix [xx xy xz; xy yy yz; xz yz zz]: the largest root of the characteristic
-// polynomial by Newton's method from the trace (an upper bound, from which Newton
+// polynomial by Newton's method from an upper bound near it (from which Newton
 // descends monotonically), the other two from the remaining quadratic. No
 // trigonometry: four times cheaper than the closed form on this machine.
 cv::Vec3d tensor_eigenvalues(double xx, double xy, double xz, double yy, double yz, double zz);

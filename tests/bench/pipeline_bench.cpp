@@ -72,7 +72,23 @@ void BM_Sampler(benchmark::State& st, const char* name, pipeline::SamplerMode mo
   st.SetComplexityN(st.range(0));
 }
 
+// One capture of the daemon's bundled replay, stage by stage (single thread): where the
+// daemon's CPU goes per cloud, beside the matcher that `stipple bench --daemon` compares
+// it with. Counters: mean ms per stage.
+void BM_Capture(benchmark::State& st) {
+  const drivers::Capture cap = drivers::open_capture(STIPPLE_TEST_DATA_DIR "/captures/adirondack");
+  const FramePair pair = drivers::read_pair(cap, 0);
+  const pipeline::Pipeline pl(cap.calibration, pipeline::PipelineOptions{});
+  std::map<std::string, double> total;
+  for (auto _ : st) {
+    const SampleCloud c = pl.process(pair);
+    for (const auto& [k, v] : c.stages_ms) total[k] += v;
+  }
+  for (const auto& [k, v] : total) st.counters[k] = v / static_cast<double>(st.iterations());
+}
+
 using pipeline::SamplerMode;
+BENCHMARK(BM_Capture)->Unit(benchmark::kMillisecond);
 BENCHMARK_CAPTURE(BM_Normals, aloe, "aloe")->Unit(benchmark::kMillisecond);
 BENCHMARK_CAPTURE(BM_Classify, aloe, "aloe")->Unit(benchmark::kMillisecond);
 BENCHMARK_CAPTURE(BM_Thinning, aloe, "aloe")->Unit(benchmark::kMillisecond);

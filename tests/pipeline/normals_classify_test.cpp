@@ -164,6 +164,33 @@ TEST(Classify, SpursAreBranchesAndJunctionsCount) {
   EXPECT_EQ(cv::countNonZero(dot), 0) << "short isolated bits go";
 }
 
+// Against OpenCV's Jacobi solver on sums of n n^T as the classifier builds them: flat
+// windows (one normal), creases (two), corners (three) and scattered normals.
+TEST(Classify, TensorEigenvaluesMatchAJacobiSolver) {
+  cv::RNG rng(7);
+  const auto unit = [&] {
+    cv::Vec3d n(rng.gaussian(1), rng.gaussian(1), rng.gaussian(1));
+    return n / cv::norm(n);
+  };
+  for (int trial = 0; trial < 2000; ++trial) {
+    const int kinds = 1 + trial % 4;  // 4: scattered
+    std::vector<cv::Vec3d> axes;
+    for (int k = 0; k < std::min(kinds, 3); ++k) axes.push_back(unit());
+    cv::Matx33d T = cv::Matx33d::zeros();
+    const int pixels = 9 + trial % 40;
+    for (int i = 0; i < pixels; ++i) {
+      cv::Vec3d n = kinds == 4 ? unit() : axes[static_cast<size_t>(i) % axes.size()];
+      n += cv::Vec3d(rng.gaussian(1e-3), rng.gaussian(1e-3), rng.gaussian(1e-3));  // stereo noise
+      T += n * n.t();
+    }
+    cv::Mat values;
+    cv::eigen(cv::Mat(T), values);  // descending
+    const cv::Vec3d l = tensor_eigenvalues(T(0, 0), T(0, 1), T(0, 2), T(1, 1), T(1, 2), T(2, 2));
+    for (int k = 0; k < 3; ++k)
+      ASSERT_NEAR(l[k], std::max(0.0, values.at<double>(k)), 1e-6 * pixels) << "trial " << trial << " l" << k + 1;
+  }
+}
+
 TEST(Radius, EquationsTwoAndThree) {
   EXPECT_NEAR(base_radius(90000, 100, 0.002), (1.0 / 3.0) * 30 * 0.002, 1e-12);
   cv::Mat poi(1, 3, CV_8UC1, cv::Scalar(255)), cls(1, 3, CV_8UC1), eig(1, 3, CV_32FC3);

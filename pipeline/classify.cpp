@@ -25,8 +25,7 @@ template <class F>
 void for_each_tensor(const cv::Mat& normals, const PoiGraph& g, int n, F&& f) {
   const int w = g.width();
   constexpr int kC = 6;
-  LinePrefix pre(w, kC);
-  std::vector<float> rs(static_cast<size_t>(w) * kC);
+  LinePrefix<kC> pre(w);
   const auto row_values = [&](int v, double* x) {
     const auto* nv = normals.ptr<cv::Vec3f>(v);
     pre.reset();
@@ -35,13 +34,12 @@ void for_each_tensor(const cv::Mat& normals, const PoiGraph& g, int n, F&& f) {
       const double t[kC] = {a * a, a * b, a * c, b * b, b * c, c * c};
       pre.set(u, t);
     }
-    std::fill(rs.begin(), rs.end(), 0.0f);
+    std::fill(x, x + static_cast<size_t>(w) * kC, 0.0);
     for_each_window_run(
         w, n, [&](int u) { return g.joined(v * w + u, 0); }, [&](int u) { return g.in_poi(v * w + u); },
         [&](int u, int lo, int hi) {
-          for (int c = 0; c < kC; ++c) rs[static_cast<size_t>(u) * kC + c] = static_cast<float>(pre.sum(lo, hi, c));
+          for (int c = 0; c < kC; ++c) x[static_cast<size_t>(u) * kC + c] = pre.sum(lo, hi, c);
         });
-    for (size_t i = 0; i < rs.size(); ++i) x[i] = rs[i];
   };
   for_each_window_sum<kC>(g, n, row_values, [&](int u, int v, const double* lo, const double* hi) {
     float t[kC];
@@ -130,7 +128,67 @@ std::optional<cv::Point> branch_meeting_point(const cv::Mat& skel, const std::ve
   return meet;
 }
 
+// tensor_eigenvalues with a fixed number of Newton steps, as selects instead of
+// branches so that the compiler vectorises it (restrict: the arrays do not overlap);
+// late[i] > 0 where the last step was not yet negligible (near-triple roots converge
+// slowly): the caller redoes those one by one.
+void eigenvalues_fixed_steps(size_t n, const float* __restrict xx, const float* __restrict xy,
+                             const float* __restrict xz, const float* __restrict yy, const float* __restrict yz,
+                             const float* __restrict zz, float* __restrict l1, float* __restrict l2,
+                             float* __restrict l3, float* __restrict late) {
+  for (size_t i = 0; i < n; ++i) {
+    const double a = xx[i], b = xy[i], c = xz[i], d = yy[i], e = yz[i], f = zz[i];
+    const double c2 = a + d + f;
+    const double c1 = a * d + a * f + d * f - b * b - c * c - e * e;
+    const double c0 = a * (d * f - e * e) - b * (b * f - e * c) + c * (b * e - d * c);
+    const double c2s = c2 > 0 ? c2 : 1;
+    double l = c2 - (c1 > 0 ? c1 : 0) / c2s, step = 0;
+    const auto newton = [&] {  // divisions unconditional, then selected: no branch
+      const double p = ((l - c2) * l + c1) * l - c0;
+      const double dp = (3 * l - 2 * c2) * l + c1;
+      const double quotient = p / (dp > 0 ? dp : 1);
+      step = dp > 0 ? quotient : 0;
+      l -= step;
+    };
+    newton(), newton(), newton(), newton();
+    const double ratio = c0 / (l > 0 ? l : 1);
+    const double rest = c2 - l, q = l > 0 ? ratio : 0;
+    const double disc2 = rest * rest - 4 * q;
+    const double disc = std::sqrt(disc2 > 0 ? disc2 : 0);
+    const double m2 = 0.5 * (rest + disc), m3 = 0.5 * (rest - disc);
+    const double e2 = m2 > 0 ? m2 : 0, e3 = m3 > 0 ? (m3 < e2 ? m3 : e2) : 0;
+    l1[i] = static_cast<float>(c2 > 0 ? l : 0);
+    l2[i] = static_cast<float>(c2 > 0 ? e2 : 0);
+    l3[i] = static_cast<float>(c2 > 0 ? e3 : 0);
+    // A float, not a flag: byte lanes beside double ones stop GCC vectorising.
+    late[i] = static_cast<float>(c2 > 0 ? std::abs(step) - 1e-9 * c2 : 0);
+  }
+}
+
 }  // namespace
+
+void TensorBatch::add(int pixel_u, const float* t) {
+  u.push_back(pixel_u);
+  for (int c = 0; c < 6; ++c) m[c].push_back(t[c]);
+}
+
+void TensorBatch::clear() {
+  u.clear();
+  for (auto& c : m) c.clear();
+}
+
+void TensorBatch::solve() {
+  const size_t n = u.size();
+  l1.resize(n), l2.resize(n), l3.resize(n), late.resize(n);
+  const float *xx = m[0].data(), *xy = m[1].data(), *xz = m[2].data(), *yy = m[3].data(), *yz = m[4].data(),
+              *zz = m[5].data();
+  eigenvalues_fixed_steps(n, xx, xy, xz, yy, yz, zz, l1.data(), l2.data(), l3.data(), late.data());
+  for (size_t i = 0; i < n; ++i)
+    if (late[i] > 0) {
+      const cv::Vec3d l = tensor_eigenvalues(xx[i], xy[i], xz[i], yy[i], yz[i], zz[i]);
+      l1[i] = static_cast<float>(l[0]), l2[i] = static_cast<float>(l[1]), l3[i] = static_cast<float>(l[2]);
+    }
+}
 
 cv::Vec3d tensor_eigenvalues(double xx, double xy, double xz, double yy, double yz, double zz) {
   // det(l I - T) = l^3 - c2 l^2 + c1 l - c0.
@@ -221,12 +279,29 @@ Classification classify_pixels(const cv::Mat& normals, const PoiGraph& g, const 
   Classification c;
   c.eigen = cv::Mat(h, w, CV_32FC3, cv::Scalar::all(0));
   c.high_curvature = cv::Mat::zeros(h, w, CV_8UC1);
+  // A row's tensors are solved together (TensorBatch: vectorised, no branches per pixel).
+  TensorBatch batch;
+  int row = -1;
+  const auto flush = [&] {
+    batch.solve();
+    auto* e = c.eigen.ptr<cv::Vec3f>(row);
+    auto* hc = c.high_curvature.ptr<uint8_t>(row);
+    for (size_t i = 0; i < batch.size(); ++i) {
+      const int u = batch.u[i];
+      const float l1 = batch.l1[i], l2 = batch.l2[i], l3 = batch.l3[i];
+      e[u] = cv::Vec3f(l1, l2, l3);
+      if (l1 > 0 && (static_cast<double>(l2) + l3) / l1 >= o.threshold) hc[u] = 255;
+    }
+    batch.clear();
+  };
   for_each_tensor(normals, g, o.window, [&](int u, int v, const float* t) {
-    const cv::Vec3d l = tensor_eigenvalues(t[0], t[1], t[2], t[3], t[4], t[5]);
-    const double l1 = l[0], l2 = l[1], l3 = l[2];
-    c.eigen.at<cv::Vec3f>(v, u) = cv::Vec3f(static_cast<float>(l1), static_cast<float>(l2), static_cast<float>(l3));
-    if (l1 > 0 && (l2 + l3) / l1 >= o.threshold) c.high_curvature.at<uint8_t>(v, u) = 255;
+    if (v != row) {
+      if (row >= 0) flush();
+      row = v;
+    }
+    batch.add(u, t);
   });
+  if (row >= 0) flush();
   c.skeleton = zhang_suen_thinning(c.high_curvature);
   prune_spurs(c.skeleton, o.spur_length);
   c.classes = cv::Mat::zeros(h, w, CV_8UC1);

@@ -16,7 +16,9 @@
 // moved to where its branches, extended as straight lines, meet (least squares), when
 // that point is within corner_search pixels and on the POI; a junction with fewer than
 // three branches long enough to fit (short bits of skeleton touching) is no corner.
+#include <array>
 #include <opencv2/core/mat.hpp>
+#include <vector>
 
 #include "pipeline/poi_graph.hpp"
 
@@ -49,6 +51,18 @@ int branches(const cv::Mat& skeleton, int u, int v);
 // descends monotonically), the other two from the remaining quadratic. No
 // trigonometry: four times cheaper than the closed form on this machine.
 cv::Vec3d tensor_eigenvalues(double xx, double xy, double xz, double yy, double yz, double zz);
+
+// tensor_eigenvalues for many tensors at once (a row of pixels), vectorised: add()
+// each tensor (6 channels xx xy xz yy yz zz) with its column, solve(), read l1 l2 l3.
+struct TensorBatch {
+  std::vector<int> u;
+  std::array<std::vector<float>, 6> m;
+  std::vector<float> l1, l2, l3, late;
+  void add(int pixel_u, const float* t);
+  void solve();
+  void clear();
+  size_t size() const { return u.size(); }
+};
 
 // Removes branches that end freely and are shorter than `length` pixels.
 void prune_spurs(cv::Mat& skeleton, int length);

@@ -26,8 +26,7 @@ Normals estimate_normals(const cv::Mat& disparity, const PoiGraph& g, const cv::
   // lifted to the column pass's channels, with y = v' - v moments: the row sums and
   // v' times (1, v' 1, x, d).
   constexpr int kR = 5, kC = 9;
-  LinePrefix pre(w, kR);
-  std::vector<float> rs(static_cast<size_t>(w) * kR);
+  LinePrefix<kR> pre(w);
   const auto row_values = [&](int v, double* x) {
     const float* d = disparity.ptr<float>(v);
     pre.reset();
@@ -37,26 +36,18 @@ Normals estimate_normals(const cv::Mat& disparity, const PoiGraph& g, const cv::
                             in ? double(u) * d[u] : 0.0};
       pre.set(u, m);
     }
-    std::fill(rs.begin(), rs.end(), 0.0f);
+    std::fill(x, x + static_cast<size_t>(w) * kC, 0.0);
+    const double vv = v;
     for_each_window_run(
         w, n, [&](int u) { return g.joined(v * w + u, 0); }, [&](int u) { return g.in_poi(v * w + u); },
         [&](int u, int lo, int hi) {
           const double s1 = pre.sum(lo, hi, 0), su = pre.sum(lo, hi, 1), suu = pre.sum(lo, hi, 2);
           const double sd = pre.sum(lo, hi, 3), sud = pre.sum(lo, hi, 4);
-          float* o5 = rs.data() + static_cast<size_t>(u) * kR;
-          o5[0] = static_cast<float>(s1);
-          o5[1] = static_cast<float>(su - u * s1);
-          o5[2] = static_cast<float>(suu - 2.0 * u * su + double(u) * u * s1);
-          o5[3] = static_cast<float>(sd);
-          o5[4] = static_cast<float>(sud - u * sd);
+          const double sx = su - u * s1;
+          double* y = x + static_cast<size_t>(u) * kC;
+          y[0] = s1, y[1] = sx, y[2] = suu - 2.0 * u * su + double(u) * u * s1, y[3] = sd, y[4] = sud - u * sd;
+          y[5] = vv * s1, y[6] = vv * vv * s1, y[7] = vv * sx, y[8] = vv * sd;
         });
-    const double vv = v;
-    for (int u = 0; u < w; ++u) {
-      const float* x5 = rs.data() + static_cast<size_t>(u) * kR;
-      double* y = x + static_cast<size_t>(u) * kC;
-      y[0] = x5[0], y[1] = x5[1], y[2] = x5[2], y[3] = x5[3], y[4] = x5[4];
-      y[5] = vv * x5[0], y[6] = vv * vv * x5[0], y[7] = vv * x5[1], y[8] = vv * x5[3];
-    }
   };
 
   // Column pass: the window sums, then the 3x3 solve, written in place.

@@ -37,19 +37,22 @@ void for_each_window_run(int len, int n, Joined&& joined, Member&& member, Emit&
 }
 
 // Prefix sums of K channels along one line, in double: sum(lo, hi, k) in O(1).
-// reset() reuses the buffer for the next line.
+// reset() reuses the buffer for the next line. K is a template argument so that the
+// per-cell loops unroll.
+template <int K>
 class LinePrefix {
  public:
-  LinePrefix(int len, int channels) : k_(channels), s_(static_cast<size_t>(len + 1) * channels, 0.0) {}
-  void reset() { std::fill(s_.begin(), s_.begin() + k_, 0.0); }
+  explicit LinePrefix(int len) : s_(static_cast<size_t>(len + 1) * K, 0.0) {}
+  void reset() { std::fill(s_.begin(), s_.begin() + K, 0.0); }
   void set(int i, const double* x) {
-    for (int c = 0; c < k_; ++c) s_[idx(i + 1, c)] = s_[idx(i, c)] + x[c];
+    const double* a = s_.data() + idx(i, 0);
+    double* b = s_.data() + idx(i + 1, 0);
+    for (int c = 0; c < K; ++c) b[c] = a[c] + x[c];
   }
   double sum(int lo, int hi, int c) const { return s_[idx(hi + 1, c)] - s_[idx(lo, c)]; }
 
  private:
-  size_t idx(int i, int c) const { return static_cast<size_t>(i) * static_cast<size_t>(k_) + static_cast<size_t>(c); }
-  int k_;
+  static size_t idx(int i, int c) { return static_cast<size_t>(i) * K + static_cast<size_t>(c); }
   std::vector<double> s_;
 };
 

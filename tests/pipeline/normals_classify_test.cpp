@@ -248,7 +248,7 @@ TEST(WindowSum, EqualsTheLShapedReachableWindowByBruteForce) {
         expect.at<cv::Vec2d>(v, u) = sum;
       }
     // Streamed: the row pass as the callers write it.
-    LinePrefix pre(w, 2);
+    LinePrefix<2> pre(w);
     const auto row_values = [&](int v, double* x) {
       pre.reset();
       for (int u = 0; u < w; ++u) {

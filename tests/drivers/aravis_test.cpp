@@ -20,11 +20,14 @@
 #include "drivers/aravis/aravis_frames.hpp"
 #include "drivers/rig.hpp"
 #include "tests/support/test_support.hpp"
+#include "tests/support/waiting.hpp"
 
 namespace stipple::drivers {
 namespace {
 
 using namespace std::chrono_literals;
+using test::Inbox;
+using test::same;
 const std::string kFake = STIPPLE_FAKE_GV_CAMERA;
 const std::string kStipple = STIPPLE_STIPPLE;
 
@@ -36,10 +39,6 @@ cv::Mat gray(const std::string& file) {
   cv::cvtColor(cv::imread(artl(file).string(), cv::IMREAD_COLOR), gray, cv::COLOR_BGR2GRAY);
   return gray;
 }
-bool same(const cv::Mat& a, const cv::Mat& b) {
-  return a.size() == b.size() && a.type() == b.type() && cv::countNonZero(a != b) == 0;
-}
-
 // The second camera needs its own address (NOTES.md: two simulators on one address
 // both claim to run, but all control traffic reaches the first).
 const std::string& second_address_problem() {
@@ -96,34 +95,6 @@ class FakeCamera {
   std::vector<std::string> extra_;
   std::filesystem::path logs_;
   std::unique_ptr<test::Process> process_;
-};
-
-// Frames or pairs pushed by a driver thread, waited for by the test.
-template <class T>
-class Inbox {
- public:
-  void push(T&& v) {
-    std::lock_guard lock(mutex_);
-    items_.push_back(std::move(v));
-    cv_.notify_all();
-  }
-  bool wait_for(size_t n, std::chrono::milliseconds timeout) {
-    std::unique_lock lock(mutex_);
-    return cv_.wait_for(lock, timeout, [&] { return items_.size() >= n; });
-  }
-  std::vector<T> take() {
-    std::lock_guard lock(mutex_);
-    return items_;
-  }
-  size_t size() {
-    std::lock_guard lock(mutex_);
-    return items_.size();
-  }
-
- private:
-  std::mutex mutex_;
-  std::condition_variable cv_;
-  std::vector<T> items_;
 };
 
 AravisRigOptions fast_options(AravisAcquisition acquisition, double fps) {

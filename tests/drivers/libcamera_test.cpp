@@ -26,15 +26,19 @@
 #include "drivers/rig.hpp"
 #include "tests/drivers/fake_libcamera.hpp"
 #include "tests/support/test_support.hpp"
+#include "tests/support/waiting.hpp"
 
 namespace stipple::drivers {
 namespace {
 
 using namespace std::chrono_literals;
+using test::eventually;
 using test::FakeCameraSpec;
 using test::FakeCameraState;
 using test::FakeManager;
 using test::FakeRequestSpec;
+using test::Inbox;
+using test::same;
 
 const cv::Size kSize(64, 48);
 
@@ -61,54 +65,11 @@ class LogCapture {
   std::shared_ptr<spdlog::sinks::ringbuffer_sink_mt> sink_;
 };
 
-class Inbox {
- public:
-  void push(Frame&& f) {
-    std::lock_guard lock(mutex_);
-    frames_.push_back(std::move(f));
-    cv_.notify_all();
-  }
-  bool wait_for(size_t n, std::chrono::milliseconds timeout = 3s) {
-    std::unique_lock lock(mutex_);
-    return cv_.wait_for(lock, timeout, [&] { return frames_.size() >= n; });
-  }
-  std::vector<Frame> take() {
-    std::lock_guard lock(mutex_);
-    return frames_;
-  }
-  size_t size() {
-    std::lock_guard lock(mutex_);
-    return frames_.size();
-  }
-  CameraDriver::FrameSink sink() {
-    return [this](Frame&& f) { push(std::move(f)); };
-  }
-
- private:
-  std::mutex mutex_;
-  std::condition_variable cv_;
-  std::vector<Frame> frames_;
-};
-
 cv::Mat random_image(int type, uint64_t seed, int max = 256) {
   cv::Mat m(kSize, type);
   cv::RNG rng(seed);
   rng.fill(m, cv::RNG::UNIFORM, 0, max);
   return m;
-}
-
-bool same(const cv::Mat& a, const cv::Mat& b) {
-  return a.size() == b.size() && a.type() == b.type() && cv::countNonZero(a != b) == 0;
-}
-
-template <class Pred>
-bool eventually(Pred pred, std::chrono::milliseconds timeout = 3s) {
-  const auto end = std::chrono::steady_clock::now() + timeout;
-  while (!pred()) {
-    if (std::chrono::steady_clock::now() > end) return false;
-    std::this_thread::sleep_for(2ms);
-  }
-  return true;
 }
 
 LibcameraRigOptions rig_options(const std::string& format = "auto") {
@@ -137,7 +98,7 @@ std::string input_error(const std::function<void()>& f) {
 }
 
 // Starts `cam` and waits until libcamera (the fake) holds all its requests.
-void start_and_wait(LibcameraCamera& cam, FakeCameraState& state, Inbox& inbox) {
+void start_and_wait(LibcameraCamera& cam, FakeCameraState& state, Inbox<Frame>& inbox) {
   cam.start(inbox.sink());
   ASSERT_TRUE(state.wait_for_queued(static_cast<int>(state.stats().requests), 3s));
   ASSERT_TRUE(eventually([&] { return cam.state() == DriverState::Streaming; }));
@@ -154,7 +115,7 @@ TEST(LibcameraDriver, ValidConfigurationStreamsExactPixels) {
   EXPECT_TRUE(
       log.has("libcamera:left:/base/fake/left: configuration valid: R8 64x48, 4 buffers (raw stream), stride 80"))
       << log.text();
-  Inbox inbox;
+  Inbox<Frame> inbox;
   start_and_wait(*cam, *state, inbox);
   std::vector<cv::Mat> sent;
   for (int i = 0; i < 3; ++i) {
@@ -182,7 +143,7 @@ TEST(LibcameraDriver, AutoPicksTheMonochromeFormatFirst) {
   auto state = m->add("/base/fake/left", spec);
   auto cam = left_camera(m);  // auto
   EXPECT_EQ(state->stats().asked_format, "R10_CSI2P");
-  Inbox inbox;
+  Inbox<Frame> inbox;
   start_and_wait(*cam, *state, inbox);
   const cv::Mat img = random_image(CV_16UC1, 5, 1024);
   ASSERT_TRUE(state->complete({img}));
@@ -206,7 +167,7 @@ TEST(LibcameraDriver, AdjustmentsAreLoggedAndConverted) {
   EXPECT_TRUE(log.has("configuration adjusted: YUYV 64x48, 2 buffers")) << log.text();
   EXPECT_FALSE(log.has("adjusted the size")) << log.text();
   EXPECT_EQ(state->stats().requests, 2u);
-  Inbox inbox;
+  Inbox<Frame> inbox;
   start_and_wait(*cam, *state, inbox);
   const cv::Mat img = random_image(CV_8UC1, 9);
   ASSERT_TRUE(state->complete({img}));
@@ -257,7 +218,7 @@ TEST(LibcameraDriver, RequestsAreRequeuedAndCancelledOnesSkipped) {
   auto m = std::make_shared<FakeManager>();
   auto state = m->add("/base/fake/left");
   auto cam = left_camera(m);
-  Inbox inbox;
+  Inbox<Frame> inbox;
   start_and_wait(*cam, *state, inbox);
   EXPECT_EQ(state->stats().queue_calls, 4);
   for (int i = 0; i < 20; ++i) ASSERT_TRUE(state->complete({random_image(CV_8UC1, i)})) << i;
@@ -325,7 +286,7 @@ TEST(LibcameraDriver, SensorTimestampIsTheFrameTime) {
   auto m = std::make_shared<FakeManager>();
   auto state = m->add("/base/fake/left");
   auto cam = left_camera(m);
-  Inbox inbox;
+  Inbox<Frame> inbox;
   start_and_wait(*cam, *state, inbox);
   FakeRequestSpec a{random_image(CV_8UC1, 1)};
   a.sensor_timestamp_ns = 777'000'000'123;
@@ -351,7 +312,7 @@ TEST(LibcameraDriver, SequenceGapsAndFrameErrorsAreCounted) {
   auto m = std::make_shared<FakeManager>();
   auto state = m->add("/base/fake/left");
   auto cam = left_camera(m);
-  Inbox inbox;
+  Inbox<Frame> inbox;
   start_and_wait(*cam, *state, inbox);
   for (uint32_t s : {0u, 1u, 4u}) {
     FakeRequestSpec r{random_image(CV_8UC1, s)};
@@ -379,7 +340,7 @@ TEST(LibcameraDriver, FrameRateSetsFrameDurationLimits) {
   LibcameraRigOptions o = rig_options();
   o.frame_rate = 25;
   auto cam = left_camera(m, o);
-  Inbox inbox;
+  Inbox<Frame> inbox;
   start_and_wait(*cam, *state, inbox);
   EXPECT_EQ(state->stats().frame_duration_us, 40000);
   cam->stop();
@@ -394,7 +355,7 @@ TEST(LibcameraDriver, DisconnectAndReturnReconnects) {
   auto m = std::make_shared<FakeManager>();
   auto state = m->add("/base/fake/left");
   auto cam = left_camera(m);
-  Inbox inbox;
+  Inbox<Frame> inbox;
   start_and_wait(*cam, *state, inbox);
   ASSERT_TRUE(state->complete({random_image(CV_8UC1, 1)}));
   ASSERT_TRUE(inbox.wait_for(1));
@@ -421,7 +382,7 @@ TEST(LibcameraDriver, StallTimeoutRestartsTheCamera) {
   LibcameraRigOptions o = rig_options();
   o.stall_timeout_ms = 150;
   auto cam = left_camera(m, o);
-  Inbox inbox;
+  Inbox<Frame> inbox;
   cam->start(inbox.sink());
   ASSERT_TRUE(eventually([&] { return cam->counters().reconnects >= 1; }));
   cam->stop();
@@ -437,7 +398,7 @@ TEST(LibcameraDriver, AbsentCameraIsNamedAndRetried) {
       log.has("libcamera:left:/base/fake/left: libcamera has no camera \"/base/fake/left\" (it sees: "
               "\"/base/other\"); will keep trying once started"))
       << log.text();
-  Inbox inbox;
+  Inbox<Frame> inbox;
   cam->start(inbox.sink());
   std::this_thread::sleep_for(60ms);
   EXPECT_EQ(cam->state(), DriverState::Opening);
@@ -500,7 +461,7 @@ TEST(SystemLibcamera, AbsentCameraGivesAClearErrorNamingIt) {
   EXPECT_TRUE(log.has("libcamera:left:stipple-test-absent-left: libcamera has no camera \"stipple-test-absent-left\""))
       << log.text();
   EXPECT_TRUE(log.has("libcamera has no camera \"stipple-test-absent-right\"")) << log.text();
-  Inbox inbox;
+  Inbox<Frame> inbox;
   cams[0]->start(inbox.sink());
   std::this_thread::sleep_for(80ms);
   EXPECT_EQ(cams[0]->state(), DriverState::Opening);

@@ -22,67 +22,27 @@
 #include "drivers/v4l2/v4l2_formats.hpp"
 #include "tests/drivers/fake_v4l2.hpp"
 #include "tests/support/test_support.hpp"
+#include "tests/support/waiting.hpp"
 
 namespace stipple::drivers {
 namespace {
 
 using namespace std::chrono_literals;
+using test::eventually;
 using test::FakeV4l2;
 using test::FakeV4l2Frame;
 using test::FakeV4l2Node;
 using test::FakeV4l2Stats;
+using test::Inbox;
+using test::same;
 
 const cv::Size kSize(64, 48);  // the calibration's image size in most tests
-
-// Frames pushed by a driver thread, waited for by the test.
-class Inbox {
- public:
-  void push(Frame&& f) {
-    std::lock_guard lock(mutex_);
-    frames_.push_back(std::move(f));
-    cv_.notify_all();
-  }
-  bool wait_for(size_t n, std::chrono::milliseconds timeout = 3s) {
-    std::unique_lock lock(mutex_);
-    return cv_.wait_for(lock, timeout, [&] { return frames_.size() >= n; });
-  }
-  std::vector<Frame> take() {
-    std::lock_guard lock(mutex_);
-    return frames_;
-  }
-  size_t size() {
-    std::lock_guard lock(mutex_);
-    return frames_.size();
-  }
-  CameraDriver::FrameSink sink() {
-    return [this](Frame&& f) { push(std::move(f)); };
-  }
-
- private:
-  std::mutex mutex_;
-  std::condition_variable cv_;
-  std::vector<Frame> frames_;
-};
 
 cv::Mat random_image(cv::Size size, int type, uint64_t seed) {
   cv::Mat m(size, type);
   cv::RNG rng(seed);
   rng.fill(m, cv::RNG::UNIFORM, 0, type == CV_16UC1 ? 65536 : 256);
   return m;
-}
-
-bool same(const cv::Mat& a, const cv::Mat& b) {
-  return a.size() == b.size() && a.type() == b.type() && cv::countNonZero(a != b) == 0;
-}
-
-template <class Pred>
-bool eventually(Pred pred, std::chrono::milliseconds timeout = 3s) {
-  const auto end = std::chrono::steady_clock::now() + timeout;
-  while (!pred()) {
-    if (std::chrono::steady_clock::now() > end) return false;
-    std::this_thread::sleep_for(5ms);
-  }
-  return true;
 }
 
 V4l2RigOptions two_devices(const std::string& left = "/dev/video0", const std::string& right = "/dev/video2") {
@@ -197,7 +157,7 @@ TEST(V4l2Driver, StreamsGreyHonouringPaddedRows) {
   node.row_padding = 24;  // bytesperline 88 for 64 px
   auto fake = fake_rig(node);
   LeftCamera cam(fake);
-  Inbox inbox;
+  Inbox<Frame> inbox;
   cam.left().start(inbox.sink());
   std::vector<cv::Mat> sent;
   for (int i = 0; i < 3; ++i) {
@@ -223,7 +183,7 @@ TEST(V4l2Driver, Y16KeepsSixteenBits) {
   V4l2RigOptions o = two_devices();
   o.pixel_format = "Y16";
   LeftCamera cam(fake, o);
-  Inbox inbox;
+  Inbox<Frame> inbox;
   cam.left().start(inbox.sink());
   const cv::Mat img = random_image(kSize, CV_16UC1, 7);
   fake->push("/dev/video0", {img});
@@ -241,7 +201,7 @@ TEST(V4l2Driver, DeviceThatAnswersYuyvForGreyIsConverted) {
   node.row_padding = 8;
   auto fake = fake_rig(node);
   LeftCamera cam(fake);  // asks for GREY
-  Inbox inbox;
+  Inbox<Frame> inbox;
   cam.left().start(inbox.sink());
   const cv::Mat img = random_image(kSize, CV_8UC1, 3);
   fake->push("/dev/video0", {img});
@@ -276,7 +236,7 @@ TEST(V4l2Driver, MjpegIsDecoded) {
   V4l2RigOptions o = two_devices();
   o.pixel_format = "MJPG";
   LeftCamera cam(fake, o);
-  Inbox inbox;
+  Inbox<Frame> inbox;
   cam.left().start(inbox.sink());
   cv::Mat img(kSize, CV_8UC1);
   for (int y = 0; y < img.rows; ++y)
@@ -297,7 +257,7 @@ TEST(V4l2Driver, BuffersAreAlwaysRequeued) {
   o.buffers = 4;
   LeftCamera cam(fake, o);
   EXPECT_EQ(fake->stats("/dev/video0").asked_buffers, 4u);
-  Inbox inbox;
+  Inbox<Frame> inbox;
   cam.left().start(inbox.sink());
   // 25 frames through 4 buffers: 3 error-flagged, 2 short; only a driver that gives
   // every buffer back sees them all.
@@ -332,7 +292,7 @@ TEST(V4l2Driver, BuffersAreAlwaysRequeued) {
 TEST(V4l2Driver, ErrorFlaggedBuffersAreSkipped) {
   auto fake = fake_rig();
   LeftCamera cam(fake);
-  Inbox inbox;
+  Inbox<Frame> inbox;
   cam.left().start(inbox.sink());
   const cv::Mat a = random_image(kSize, CV_8UC1, 1), bad = random_image(kSize, CV_8UC1, 2),
                 b = random_image(kSize, CV_8UC1, 3);
@@ -358,7 +318,7 @@ TEST(V4l2Driver, ErrorFlaggedBuffersAreSkipped) {
 TEST(V4l2Driver, KernelTimestampsWhenMonotonic) {
   auto fake = fake_rig();  // V4L2_BUF_FLAG_TIMESTAMP_MONOTONIC
   LeftCamera cam(fake);
-  Inbox inbox;
+  Inbox<Frame> inbox;
   cam.left().start(inbox.sink());
   FakeV4l2Frame f{random_image(kSize, CV_8UC1, 1)};
   f.timestamp_ns = 123'456'789'000;
@@ -379,7 +339,7 @@ TEST(V4l2Driver, HostTimestampsWhenTheDeviceIsNotMonotonic) {
   node.timestamp_flags = V4L2_BUF_FLAG_TIMESTAMP_UNKNOWN;
   auto fake = fake_rig(node);
   LeftCamera cam(fake);
-  Inbox inbox;
+  Inbox<Frame> inbox;
   cam.left().start(inbox.sink());
   FakeV4l2Frame f{random_image(kSize, CV_8UC1, 1)};
   f.timestamp_ns = 5'000'000'000;  // meaningless: must not be used
@@ -399,7 +359,7 @@ TEST(V4l2Driver, HostTimestampsWhenTheDeviceIsNotMonotonic) {
 TEST(V4l2Driver, SequenceGapsAreCountedDrops) {
   auto fake = fake_rig();
   LeftCamera cam(fake);
-  Inbox inbox;
+  Inbox<Frame> inbox;
   cam.left().start(inbox.sink());
   const uint32_t seqs[] = {0, 1, 2, 5, 6, 10};
   for (uint32_t s : seqs) {
@@ -418,7 +378,7 @@ TEST(V4l2Driver, SequenceGapsAreCountedDrops) {
 TEST(V4l2Driver, SequenceWrapsPast32Bits) {
   auto fake = fake_rig();
   LeftCamera cam(fake);
-  Inbox inbox;
+  Inbox<Frame> inbox;
   cam.left().start(inbox.sink());
   for (uint32_t s : {0xfffffffeu, 0xffffffffu, 0u, 1u}) {
     FakeV4l2Frame f{random_image(kSize, CV_8UC1, 1)};
@@ -435,7 +395,7 @@ TEST(V4l2Driver, SequenceWrapsPast32Bits) {
 TEST(V4l2Driver, UnplugAndReplugReconnectsAndResumes) {
   auto fake = fake_rig();
   LeftCamera cam(fake);
-  Inbox inbox;
+  Inbox<Frame> inbox;
   cam.left().start(inbox.sink());
   for (int i = 0; i < 3; ++i) fake->push("/dev/video0", {random_image(kSize, CV_8UC1, i)});
   ASSERT_TRUE(inbox.wait_for(3));
@@ -469,7 +429,7 @@ TEST(V4l2Driver, UnplugAndReplugReconnectsAndResumes) {
 TEST(V4l2Driver, DqbufEnodevReconnects) {
   auto fake = fake_rig();
   LeftCamera cam(fake);
-  Inbox inbox;
+  Inbox<Frame> inbox;
   cam.left().start(inbox.sink());
   fake->push("/dev/video0", {random_image(kSize, CV_8UC1, 1)});
   ASSERT_TRUE(inbox.wait_for(1));
@@ -484,7 +444,7 @@ TEST(V4l2Driver, DqbufEnodevReconnects) {
 TEST(V4l2Driver, DqbufEioGetsTheSwallowedBufferBack) {
   auto fake = fake_rig();
   LeftCamera cam(fake);
-  Inbox inbox;
+  Inbox<Frame> inbox;
   cam.left().start(inbox.sink());
   ASSERT_TRUE(fake->wait_for(
       "/dev/video0", [](const FakeV4l2Stats& s) { return s.streaming; }, 2s));
@@ -503,7 +463,7 @@ TEST(V4l2Driver, StallTimeoutReopens) {
   V4l2RigOptions o = two_devices();
   o.stall_timeout_ms = 150;
   LeftCamera cam(fake, o);
-  Inbox inbox;
+  Inbox<Frame> inbox;
   cam.left().start(inbox.sink());
   ASSERT_TRUE(eventually([&] { return cam.left().counters().reconnects >= 1; }));
   fake->push("/dev/video0", {random_image(kSize, CV_8UC1, 1)});
@@ -518,7 +478,7 @@ TEST(V4l2Driver, ReopensByBusInfoOnAnotherNode) {
   V4l2RigOptions o = two_devices();
   o.cameras[0].bus_info = "usb-0000:00:14.0-3";
   LeftCamera cam(fake, o);
-  Inbox inbox;
+  Inbox<Frame> inbox;
   cam.left().start(inbox.sink());
   fake->push("/dev/video0", {random_image(kSize, CV_8UC1, 1)});
   ASSERT_TRUE(inbox.wait_for(1));
@@ -546,7 +506,7 @@ TEST(V4l2Driver, AbsentAtStartUpIsRetriedNotFatal) {
   auto fake = std::make_shared<FakeV4l2>();
   fake->plug("/dev/video2");
   LeftCamera cam(fake);  // /dev/video0 is not there
-  Inbox inbox;
+  Inbox<Frame> inbox;
   cam.left().start(inbox.sink());
   std::this_thread::sleep_for(60ms);
   EXPECT_EQ(cam.left().state(), DriverState::Opening);
@@ -590,7 +550,7 @@ TEST(V4l2Driver, FrameRateAndBufferCountAreNegotiated) {
   EXPECT_DOUBLE_EQ(s.asked_fps, 15.0);
   EXPECT_EQ(s.asked_buffers, 6u);
   EXPECT_EQ(s.buffers, 3);
-  Inbox inbox;
+  Inbox<Frame> inbox;
   cam.left().start(inbox.sink());
   for (int i = 0; i < 5; ++i) fake->push("/dev/video0", {random_image(kSize, CV_8UC1, i)});
   ASSERT_TRUE(inbox.wait_for(5));  // three buffers are enough when each comes back
@@ -617,7 +577,7 @@ TEST(V4l2Driver, SideBySideHalvesShareIdAndTimestampAndPair) {
     std::lock_guard lock(m);
     pairs.push_back(std::move(p));
   });
-  Inbox left, right;
+  Inbox<Frame> left, right;
   cams[0]->start([&](Frame&& f) {
     left.push(Frame(f));
     rs.push(std::move(f));
@@ -699,7 +659,7 @@ TEST(KernelV4l2, NonV4l2NodeIsAClearError) {
 
 TEST(KernelV4l2, AbsentNodeIsRetriedAndStopsPromptly) {
   auto cams = make_v4l2_cameras(two_devices("/dev/video-stipple-absent-0", "/dev/video-stipple-absent-1"), kSize);
-  Inbox inbox;
+  Inbox<Frame> inbox;
   cams[0]->start(inbox.sink());
   std::this_thread::sleep_for(50ms);
   EXPECT_EQ(cams[0]->state(), DriverState::Opening);
@@ -743,7 +703,7 @@ TEST(KernelV4l2, StreamsFromARealCaptureDevice) {
     o.pixel_format = format;
     o.frame_rate = 0;
     auto cams = make_v4l2_cameras(o, {static_cast<int>(fmt.fmt.pix.width) / 2, static_cast<int>(fmt.fmt.pix.height)});
-    Inbox left, right;
+    Inbox<Frame> left, right;
     cams[0]->start(left.sink());
     cams[1]->start(right.sink());
     EXPECT_TRUE(left.wait_for(3, 10s)) << d.path << " (" << d.card << ")";

@@ -32,6 +32,7 @@ namespace {
 
 namespace fs = std::filesystem;
 using namespace std::chrono_literals;
+using test::same;
 const std::string kFake = STIPPLE_FAKE_GV_CAMERA;
 const std::string kStipple = STIPPLE_STIPPLE;
 const std::string kStippled = STIPPLE_STIPPLED;
@@ -47,10 +48,6 @@ cv::Mat served(const std::string& file) {
   cv::cvtColor(cv::imread(artl(file).string(), cv::IMREAD_COLOR), gray, cv::COLOR_BGR2GRAY);
   return gray;
 }
-bool same(const cv::Mat& a, const cv::Mat& b) {
-  return a.size() == b.size() && a.type() == b.type() && cv::countNonZero(a != b) == 0;
-}
-
 // Why the simulators cannot run here, or "" (the second needs 127.0.0.2 on lo).
 std::string simulator_problem() {
   if (!fs::exists(kFake)) return "the GigE Vision simulator " + kFake + " was not built";

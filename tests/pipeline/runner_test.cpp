@@ -13,11 +13,13 @@
 #include "pipeline/runner.hpp"
 #include "pipeline/streaming_runner.hpp"
 #include "tests/support/test_support.hpp"
+#include "tests/support/waiting.hpp"
 
 namespace stipple::pipeline {
 namespace {
 
 using namespace std::chrono_literals;
+using test::eventually;
 using SteadyClock = std::chrono::steady_clock;
 
 class Gate {
@@ -37,16 +39,6 @@ class Gate {
   std::condition_variable cv_;
   bool open_ = false;
 };
-
-// Polls `pred` for up to `timeout`.
-template <class Pred>
-bool eventually(Pred pred, std::chrono::milliseconds timeout = 5000ms) {
-  for (const auto end = SteadyClock::now() + timeout; SteadyClock::now() < end;) {
-    if (pred()) return true;
-    std::this_thread::sleep_for(1ms);
-  }
-  return pred();
-}
 
 FramePair pair_with_id(uint64_t id) {
   FramePair p;

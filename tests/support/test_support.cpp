@@ -8,6 +8,7 @@
 #include <cmath>
 #include <cstdlib>
 #include <fstream>
+#include <opencv2/core.hpp>
 #include <random>
 #include <sstream>
 #include <stdexcept>
@@ -16,6 +17,10 @@
 #include "drivers/pfm.hpp"
 
 namespace stipple::test {
+
+bool same(const cv::Mat& a, const cv::Mat& b) {
+  return a.size() == b.size() && a.type() == b.type() && cv::countNonZero(a != b) == 0;
+}
 namespace fs = std::filesystem;
 
 fs::path data_dir() {

@@ -25,6 +25,9 @@ inline constexpr bool kAddressSanitizer = false;
 inline constexpr bool kAddressSanitizer = false;
 #endif
 
+// Same size, type and every pixel.
+bool same(const cv::Mat& a, const cv::Mat& b);
+
 std::filesystem::path data_dir();  // tests/data
 std::filesystem::path middlebury_dir(const std::string& scene);
 std::vector<std::string> middlebury_scenes();  // every scene under tests/data/middlebury

@@ -29,6 +29,7 @@ namespace {
 
 namespace fs = std::filesystem;
 using namespace std::chrono_literals;
+using test::same;
 const std::string kStipple = STIPPLE_STIPPLE;
 
 // A stippled config whose rig replays the bundled capture in a loop.
@@ -43,10 +44,6 @@ fs::path write_config(const test::TempDir& tmp, const std::string& pace, int per
   "sampler": {"budget": 100}
 })");
   return file;
-}
-
-bool same(const cv::Mat& a, const cv::Mat& b) {
-  return a.size() == b.size() && a.type() == b.type() && cv::countNonZero(a != b) == 0;
 }
 
 // The source's one pair, as the replay driver delivers it (gray).

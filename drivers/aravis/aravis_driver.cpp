@@ -443,61 +443,21 @@ void AravisCamera::Impl::start_acquisition(Connection& c) {
 }
 
 void AravisCamera::Impl::run(const FrameSink& sink) {
-  int64_t backoff_ms = rig.reconnect_initial_ms;
-  bool lost_before = false;
-  int64_t lost_at = 0;
-  int failed_opens = 0;
-  while (!capture.stopping()) {
-    if (!conn) {
-      capture.state = lost_before ? DriverState::Reconnecting : DriverState::Opening;
-      try {
-        conn = open();
-      } catch (const std::exception& e) {
-        // The first failure of an outage is a warning, the retries only debug output.
-        if (failed_opens++ == 0)
-          spdlog::warn("{}: {}; retrying (backoff {} ms doubling to {} ms)", name, e.what(), backoff_ms,
-                       rig.reconnect_max_ms);
-        else
-          spdlog::debug("{}: retry {}: {}", name, failed_opens, e.what());
-        if (!capture.wait(backoff_ms * kMs)) break;
-        backoff_ms = std::min<int64_t>(backoff_ms * 2, rig.reconnect_max_ms);
-        continue;
-      }
-    }
-    try {
-      start_acquisition(*conn);
-    } catch (const std::exception& e) {
-      spdlog::warn("{}: {}", name, e.what());
-      end_connection();
-      last_release = release_in_background(std::move(conn), false);
-      if (!lost_before) lost_at = now_ns();
-      lost_before = true;
-      if (!capture.wait(backoff_ms * kMs)) break;
-      backoff_ms = std::min<int64_t>(backoff_ms * 2, rig.reconnect_max_ms);
-      continue;
-    }
-    if (lost_before) {
-      std::lock_guard lock(counters_mutex);
-      ++counters.reconnects;
-      spdlog::info("{}: streaming again {} ms after the stall ({} attempts)", name, (now_ns() - lost_at) / kMs,
-                   failed_opens + 1);
-    }
-    lost_before = false;
-    backoff_ms = rig.reconnect_initial_ms;
-    failed_opens = 0;
-    capture.state = DriverState::Streaming;
-    const std::string why = pump(*conn, sink);
-    if (why.empty()) break;  // stopped
-    capture.state = DriverState::Stalled;
-    spdlog::warn("{}: stalled ({}); reconnecting", name, why);
-    end_connection();
-    last_release = release_in_background(std::move(conn), false);
-    lost_before = true;
-    lost_at = now_ns();
-    // A first pause gives a restarting camera a moment before the first attempt.
-    if (!capture.wait(backoff_ms * kMs)) break;
-    backoff_ms = std::min<int64_t>(backoff_ms * 2, rig.reconnect_max_ms);
-  }
+  run_with_reconnects(capture, name, rig.reconnect_initial_ms, rig.reconnect_max_ms,
+                      {.connected = [&] { return conn != nullptr; },
+                       .open = [&] { conn = open(); },
+                       .start = [&] { start_acquisition(*conn); },
+                       .pump = [&] { return pump(*conn, sink); },
+                       .drop =
+                           [&] {
+                             end_connection();
+                             last_release = release_in_background(std::move(conn), false);
+                           },
+                       .count_reconnect =
+                           [&] {
+                             std::lock_guard lock(counters_mutex);
+                             ++counters.reconnects;
+                           }});
   if (conn) {
     end_connection();
     last_release = release_in_background(std::move(conn), true);

@@ -376,59 +376,17 @@ void LibcameraCamera::Impl::on_completed(const lc::CompletedRequest& r) {
 }
 
 void LibcameraCamera::Impl::run(const FrameSink& sink) {
-  int64_t backoff_ms = rig.reconnect_initial_ms;
-  bool lost_before = false;
-  int64_t lost_at = 0;
-  int failed_opens = 0;
-  auto back_off = [&] {
-    const bool go_on = capture.wait(backoff_ms * kMs);
-    backoff_ms = std::min<int64_t>(backoff_ms * 2, rig.reconnect_max_ms);
-    return go_on;
-  };
-  while (!capture.stopping()) {
-    if (!conn) {
-      capture.state = lost_before ? DriverState::Reconnecting : DriverState::Opening;
-      try {
-        conn = open();
-      } catch (const std::exception& e) {
-        if (failed_opens++ == 0)
-          spdlog::warn("{}: {}; retrying (backoff {} ms doubling to {} ms)", name, e.what(), backoff_ms,
-                       rig.reconnect_max_ms);
-        else
-          spdlog::debug("{}: retry {}: {}", name, failed_opens, e.what());
-        if (!back_off()) break;
-        continue;
-      }
-    }
-    try {
-      start_camera();
-    } catch (const std::exception& e) {
-      spdlog::warn("{}: cannot start: {}", name, e.what());
-      teardown();
-      if (!lost_before) lost_at = now_ns();
-      lost_before = true;
-      if (!back_off()) break;
-      continue;
-    }
-    if (lost_before) {
-      std::lock_guard lock(counters_mutex);
-      ++counters.reconnects;
-      spdlog::info("{}: streaming again {} ms after the stall ({} attempts)", name, (now_ns() - lost_at) / kMs,
-                   failed_opens + 1);
-    }
-    lost_before = false;
-    backoff_ms = rig.reconnect_initial_ms;
-    failed_opens = 0;
-    capture.state = DriverState::Streaming;
-    const std::string why = pump(sink);
-    if (why.empty()) break;  // stopped
-    capture.state = DriverState::Stalled;
-    spdlog::warn("{}: stalled ({}); reconnecting", name, why);
-    teardown();
-    lost_before = true;
-    lost_at = now_ns();
-    if (!back_off()) break;
-  }
+  run_with_reconnects(capture, name, rig.reconnect_initial_ms, rig.reconnect_max_ms,
+                      {.connected = [&] { return conn != nullptr; },
+                       .open = [&] { conn = open(); },
+                       .start = [&] { start_camera(); },
+                       .pump = [&] { return pump(sink); },
+                       .drop = [&] { teardown(); },
+                       .count_reconnect =
+                           [&] {
+                             std::lock_guard lock(counters_mutex);
+                             ++counters.reconnects;
+                           }});
   teardown();
 }
 

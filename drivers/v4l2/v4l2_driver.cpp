@@ -416,61 +416,17 @@ void V4l2Source::start_streaming(Connection& c) {
 }
 
 void V4l2Source::run() {
-  int64_t backoff_ms = rig_.reconnect_initial_ms;
-  bool lost_before = false;
-  int64_t lost_at = 0;
-  int failed_opens = 0;
-  auto back_off = [&] {
-    const bool go_on = capture_.wait(backoff_ms * kMs);
-    backoff_ms = std::min<int64_t>(backoff_ms * 2, rig_.reconnect_max_ms);
-    return go_on;
-  };
-  while (!capture_.stopping()) {
-    if (!conn_) {
-      capture_.state = lost_before ? DriverState::Reconnecting : DriverState::Opening;
-      try {
-        conn_ = open();
-      } catch (const std::exception& e) {
-        // The first failure of an outage is a warning, the retries only debug output.
-        if (failed_opens++ == 0)
-          spdlog::warn("{}: {}; retrying (backoff {} ms doubling to {} ms)", name_, e.what(), backoff_ms,
-                       rig_.reconnect_max_ms);
-        else
-          spdlog::debug("{}: retry {}: {}", name_, failed_opens, e.what());
-        if (!back_off()) break;
-        continue;
-      }
-    }
-    try {
-      start_streaming(*conn_);
-    } catch (const std::exception& e) {
-      spdlog::warn("{}: {}", name_, e.what());
-      close(conn_);
-      if (!lost_before) lost_at = now_ns();
-      lost_before = true;
-      if (!back_off()) break;
-      continue;
-    }
-    if (lost_before) {
-      std::lock_guard lock(counters_mutex_);
-      ++counters_.reconnects;
-      spdlog::info("{}: streaming again from {} {} ms after the stall ({} attempts)", name_, conn_->path,
-                   (now_ns() - lost_at) / kMs, failed_opens + 1);
-    }
-    lost_before = false;
-    backoff_ms = rig_.reconnect_initial_ms;
-    failed_opens = 0;
-    capture_.state = DriverState::Streaming;
-    const std::string why = pump(*conn_);
-    if (why.empty()) break;  // stopped
-    capture_.state = DriverState::Stalled;
-    spdlog::warn("{}: stalled ({}); reconnecting", name_, why);
-    close(conn_);
-    lost_before = true;
-    lost_at = now_ns();
-    // A first pause lets a re-plugged device settle before the first attempt.
-    if (!back_off()) break;
-  }
+  run_with_reconnects(capture_, name_, rig_.reconnect_initial_ms, rig_.reconnect_max_ms,
+                      {.connected = [&] { return conn_ != nullptr; },
+                       .open = [&] { conn_ = open(); },
+                       .start = [&] { start_streaming(*conn_); },
+                       .pump = [&] { return pump(*conn_); },
+                       .drop = [&] { close(conn_); },
+                       .count_reconnect =
+                           [&] {
+                             std::lock_guard lock(counters_mutex_);
+                             ++counters_.reconnects;
+                           }});
   close(conn_);
 }
 

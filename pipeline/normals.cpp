@@ -68,9 +68,10 @@ Normals estimate_normals(const cv::Mat& disparity, const PoiGraph& g, const cv::
     // mean disparity and a fronto-parallel normal.
     double a = 0, b = 0, c = Sd / S1;
     if (S1 >= 6 && std::abs(det) > 1e-6 * S1 * S1 * S1) {
-      a = (Sxd * m00 - Sxy * (Syd * S1 - Sy * Sd) + Sx * (Syd * Sy - Syy * Sd)) / det;
-      b = (Sxx * (Syd * S1 - Sy * Sd) - Sxd * m01 + Sx * (Sxy * Sd - Syd * Sx)) / det;
-      c = (Sxx * (Syy * Sd - Sy * Syd) - Sxy * (Sxy * Sd - Sx * Syd) + Sxd * m02) / det;
+      const double inv = 1 / det;  // one division, not three: the loop is division-bound
+      a = (Sxd * m00 - Sxy * (Syd * S1 - Sy * Sd) + Sx * (Syd * Sy - Syy * Sd)) * inv;
+      b = (Sxx * (Syd * S1 - Sy * Sd) - Sxd * m01 + Sx * (Sxy * Sd - Syd * Sx)) * inv;
+      c = (Sxx * (Syy * Sd - Sy * Syd) - Sxy * (Sxy * Sd - Sx * Syd) + Sxd * m02) * inv;
     } else {
       ++degenerate;
     }
@@ -79,7 +80,10 @@ Normals estimate_normals(const cv::Mat& disparity, const PoiGraph& g, const cv::
     const double C = c - a * u - b * vv;
     double nx = a, ny = b, nz = (C + offset - a * q03 - b * q13) / q23;
     const double len = std::sqrt(nx * nx + ny * ny + nz * nz);
-    if (len > 0) nx /= len, ny /= len, nz /= len;
+    if (len > 0) {
+      const double inv_len = 1 / len;
+      nx *= inv_len, ny *= inv_len, nz *= inv_len;
+    }
     // Towards the camera: the pixel's ray and the normal point against each other.
     if (nx * (u + q03) + ny * (vv + q13) + nz * q23 > 0) nx = -nx, ny = -ny, nz = -nz;
     r.normals.at<cv::Vec3f>(v, u) = cv::Vec3f(static_cast<float>(nx), static_cast<float>(ny), static_cast<float>(nz));

@@ -227,12 +227,15 @@ int run_daemon_bench(const DaemonBenchOptions& o) {
   // as in the daemon). The streaming runner overlaps every other stage with it, so the
   // daemon should come close. Also shown: the matcher on as many streams as the
   // runner has surface workers (what matching alone could do with every core).
+  // This machine's speed drifts by tens of percent within minutes, so the matcher is
+  // measured before and after the daemon and the ratio taken against their mean.
   const int workers = static_cast<int>(std::clamp(std::thread::hardware_concurrency(), 1u, 2u));
-  std::cout << fmt::format("matcher alone (rectify + SGBM, one stream) on {} for {:.0f} s ...\n", o.capture, o.seconds)
+  std::cout << fmt::format("matcher alone (rectify + SGBM, one stream) on {} for {:.0f} s ...\n", o.capture,
+                           o.seconds / 2)
             << std::flush;
-  const double matcher = matcher_fps(cap, 1, o.seconds);
-  const double matcher_all = workers > 1 ? matcher_fps(cap, workers, o.seconds) : matcher;
-  std::cout << fmt::format("matcher alone: {:.2f} captures/s in one stream, {:.2f} in {} streams\n", matcher,
+  const double matcher_before = matcher_fps(cap, 1, o.seconds / 2);
+  const double matcher_all = workers > 1 ? matcher_fps(cap, workers, o.seconds / 2) : matcher_before;
+  std::cout << fmt::format("matcher alone: {:.2f} captures/s in one stream, {:.2f} in {} streams\n", matcher_before,
                            matcher_all, workers)
             << std::flush;
 
@@ -252,6 +255,11 @@ int run_daemon_bench(const DaemonBenchOptions& o) {
     throw std::runtime_error("stipple bench --daemon: no clouds or no status from stippled; its log:\n" +
                              run.daemon->log_tail());
   const double daemon = static_cast<double>(clouds) / elapsed;
+  const double matcher_after = matcher_fps(cap, 1, o.seconds / 2);
+  const double matcher = (matcher_before + matcher_after) / 2;
+  std::cout << fmt::format("matcher alone again: {:.2f} captures/s in one stream; mean {:.2f}\n", matcher_after,
+                           matcher)
+            << std::flush;
   const auto& st = run.sub->status;
   std::cout << fmt::format(
                    "daemon {:.2f} clouds/s = {:.2f}x the matcher alone (target >= 0.8x), {:.2f}x the matcher in {} "
@@ -288,6 +296,8 @@ int run_daemon_bench(const DaemonBenchOptions& o) {
       counter(ps, "dropped"), exit_code, paced_exit);
   if (!o.json.empty())
     std::ofstream(o.json) << nlohmann::json{{"matcher_fps", matcher},
+                                            {"matcher_fps_before", matcher_before},
+                                            {"matcher_fps_after", matcher_after},
                                             {"matcher_all_streams_fps", matcher_all},
                                             {"daemon_fps", daemon},
                                             {"ratio", daemon / matcher},

@@ -165,9 +165,12 @@ TEST(Classify, SpursAreBranchesAndJunctionsCount) {
 }
 
 // Against OpenCV's Jacobi solver on sums of n n^T as the classifier builds them: flat
-// windows (one normal), creases (two), corners (three) and scattered normals.
+// windows (one normal), creases (two), corners (three) and scattered normals; and the
+// batched solver against the scalar one.
 TEST(Classify, TensorEigenvaluesMatchAJacobiSolver) {
   cv::RNG rng(7);
+  TensorBatch batch;
+  std::vector<cv::Vec3d> expected;
   const auto unit = [&] {
     cv::Vec3d n(rng.gaussian(1), rng.gaussian(1), rng.gaussian(1));
     return n / cv::norm(n);
@@ -188,6 +191,18 @@ TEST(Classify, TensorEigenvaluesMatchAJacobiSolver) {
     const cv::Vec3d l = tensor_eigenvalues(T(0, 0), T(0, 1), T(0, 2), T(1, 1), T(1, 2), T(2, 2));
     for (int k = 0; k < 3; ++k)
       ASSERT_NEAR(l[k], std::max(0.0, values.at<double>(k)), 1e-6 * pixels) << "trial " << trial << " l" << k + 1;
+    // The batched solver (what classify_pixels runs) on the float tensor it is given.
+    const float t[6] = {static_cast<float>(T(0, 0)), static_cast<float>(T(0, 1)), static_cast<float>(T(0, 2)),
+                        static_cast<float>(T(1, 1)), static_cast<float>(T(1, 2)), static_cast<float>(T(2, 2))};
+    batch.add(trial, t);
+    expected.push_back(tensor_eigenvalues(t[0], t[1], t[2], t[3], t[4], t[5]));
+  }
+  batch.solve();
+  ASSERT_EQ(batch.size(), expected.size());
+  for (size_t i = 0; i < batch.size(); ++i) {
+    const float got[3] = {batch.l1[i], batch.l2[i], batch.l3[i]};
+    for (int k = 0; k < 3; ++k)
+      ASSERT_NEAR(got[k], expected[i][k], 1e-5 * std::max(1.0, expected[i][0])) << "batch " << i << " l" << k + 1;
   }
 }
 

@@ -437,7 +437,10 @@ void Service::io_loop() {
       publisher_->serve_subscriptions();
       if (SteadyClock::now() >= next_status) {
         publisher_->publish_status(wire::encode_status(make_status(true)));
-        next_status = std::max(next_status + std::chrono::milliseconds(status_interval_ms_.load()), SteadyClock::now());
+        // On the interval's grid, but never sooner than half an interval after a late one:
+        // subscribers see one report per interval, not a late one and the next in a burst.
+        const std::chrono::milliseconds interval(status_interval_ms_.load());
+        next_status = std::max(next_status + interval, SteadyClock::now() + interval / 2);
       }
     } catch (const std::exception& e) {
       // A socket error must not end the service: log it and go on.

@@ -283,16 +283,17 @@ TEST_F(AravisLoopback, RigPairsSoftwareTriggeredFrames) {
   RigOptions o;
   o.driver = "aravis";
   o.calibration = artl("calib.txt");
-  // 5 Hz: the simulator answers a trigger within 40 ms (100 ms for the first frame),
-  // so pairs of one trigger and of neighbouring triggers are half a period apart.
-  o.aravis = fast_options(AravisAcquisition::SoftwareTrigger, 5);
+  // 2.5 Hz: the simulator answers a trigger within 40 ms, but 100 ms for the first frame
+  // and sometimes under load (seen in CI), so frames of one trigger are less than half
+  // a period (200 ms) apart and frames of neighbouring triggers more.
+  o.aravis = fast_options(AravisAcquisition::SoftwareTrigger, 2.5);
   o.aravis.timestamps = AravisTimestamps::Camera;  // both simulators stamp with the host's wall clock
   o.aravis.cameras[0] = camera_by_id(l->id());
   o.aravis.cameras[1].serial = "RIGHT01";  // by serial: through the device list
   Rig rig(o);
   Inbox<FramePair> inbox;
   rig.start([&](FramePair&& p) { inbox.push(std::move(p)); });
-  ASSERT_TRUE(inbox.wait_for(12, 8s)) << "got " << inbox.size() << " pairs";
+  ASSERT_TRUE(inbox.wait_for(10, 10s)) << "got " << inbox.size() << " pairs";
   rig.stop();
   const cv::Mat im0 = gray("im0.png"), im1 = gray("im1.png");
   const auto pairs = inbox.take();
@@ -301,7 +302,7 @@ TEST_F(AravisLoopback, RigPairsSoftwareTriggeredFrames) {
     EXPECT_EQ(p.capture_id, i);
     EXPECT_EQ(p.left.frame_id, p.right.frame_id);
     // The same trigger: camera time stamps less than half a period apart.
-    EXPECT_LT(std::llabs(p.left.timestamp_ns - p.right.timestamp_ns), 100'000'000) << "pair " << i;
+    EXPECT_LT(std::llabs(p.left.timestamp_ns - p.right.timestamp_ns), 200'000'000) << "pair " << i;
     EXPECT_EQ(p.clock, Clock::Camera);
     EXPECT_TRUE(same(p.left.image, im0)) << "pair " << i;
     EXPECT_TRUE(same(p.right.image, im1)) << "pair " << i;
@@ -310,7 +311,7 @@ TEST_F(AravisLoopback, RigPairsSoftwareTriggeredFrames) {
     }
   }
   const RigStatus s = rig.status();
-  EXPECT_GE(s.sync.pairs, 12u);
+  EXPECT_GE(s.sync.pairs, 10u);
   // A frame of the first trigger may miss its partner while the other camera starts.
   EXPECT_LE(s.sync.unpaired_left + s.sync.unpaired_right, 2u);
   EXPECT_EQ(s.cameras[0].counters.failures + s.cameras[1].counters.failures, 0u);

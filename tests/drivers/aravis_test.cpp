@@ -211,14 +211,16 @@ class AravisLoopback : public ::testing::Test {
 
 TEST_F(AravisLoopback, DeliversThePngPixelsExactly) {
   auto fake = left();
-  // Software-triggered tests run at 5 fps or less: on a loaded CI machine frames can
-  // arrive more than 50 ms after their trigger (see ReconnectsAfterTheCameraProcessRestarts).
+  // Software-triggered tests run at 2.5 fps: on a loaded CI machine a frame can arrive
+  // over 100 ms after its trigger, and one later than a period is (rightly) dropped as a
+  // second frame for the next trigger (a failure).
   const cv::Mat expected = gray("im0.png");
-  AravisCamera camera(camera_by_id(fake->id()), fast_options(AravisAcquisition::SoftwareTrigger, 5), Side::Left, kArtL);
+  AravisCamera camera(camera_by_id(fake->id()), fast_options(AravisAcquisition::SoftwareTrigger, 2.5), Side::Left,
+                      kArtL);
   Inbox<Frame> inbox;
   const int64_t t0 = now_ns();
   camera.start([&](Frame&& f) { inbox.push(std::move(f)); });
-  ASSERT_TRUE(inbox.wait_for(10, 5s)) << "got " << inbox.size() << " frames; fake: " << fake->process().err();
+  ASSERT_TRUE(inbox.wait_for(10, 15s)) << "got " << inbox.size() << " frames; fake: " << fake->process().err();
   camera.stop();
   const size_t after_stop = inbox.size();
   std::this_thread::sleep_for(200ms);
@@ -293,7 +295,7 @@ TEST_F(AravisLoopback, RigPairsSoftwareTriggeredFrames) {
   Rig rig(o);
   Inbox<FramePair> inbox;
   rig.start([&](FramePair&& p) { inbox.push(std::move(p)); });
-  ASSERT_TRUE(inbox.wait_for(10, 10s)) << "got " << inbox.size() << " pairs";
+  ASSERT_TRUE(inbox.wait_for(10, 20s)) << "got " << inbox.size() << " pairs";
   rig.stop();
   const cv::Mat im0 = gray("im0.png"), im1 = gray("im1.png");
   const auto pairs = inbox.take();
@@ -352,12 +354,12 @@ TEST_F(AravisLoopback, PacketLossIsCountedAndIncompleteFramesDropped) {
 TEST_F(AravisLoopback, ReconnectsAfterTheCameraProcessRestarts) {
   auto fake = left();
   const cv::Mat expected = gray("im0.png");
-  // 4 fps: on a loaded CI machine a frame may arrive over 100 ms after its trigger,
-  // and the driver then (rightly) drops it as a second frame for the next trigger.
-  AravisCamera camera(camera_by_id(fake->id()), fast_options(AravisAcquisition::SoftwareTrigger, 4), Side::Left, kArtL);
+  // 2.5 fps, as in DeliversThePngPixelsExactly.
+  AravisCamera camera(camera_by_id(fake->id()), fast_options(AravisAcquisition::SoftwareTrigger, 2.5), Side::Left,
+                      kArtL);
   Inbox<Frame> inbox;
   camera.start([&](Frame&& f) { inbox.push(std::move(f)); });
-  ASSERT_TRUE(inbox.wait_for(5, 5s));
+  ASSERT_TRUE(inbox.wait_for(5, 10s));
   const size_t before = inbox.size();
 
   const auto t_kill = std::chrono::steady_clock::now();

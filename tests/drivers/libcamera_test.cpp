@@ -270,7 +270,7 @@ TEST(LibcameraDriver, HandlerNeverBlocksOnASlowConsumer) {
   }
   // Every completion returned at once and requeued its request, although the consumer
   // has not taken a frame for the whole burst.
-  EXPECT_LT(slowest, 50ms);
+  EXPECT_LT(slowest, 500ms);  // blocked on the consumer would be forever (the gate is shut)
   EXPECT_EQ(state->stats().queued_now, 4);
   EXPECT_EQ(state->stats().queue_calls, 4 + 31);
   EXPECT_EQ(cam->counters().underruns, 30u - 2u);  // the queue keeps the newest 2
@@ -363,8 +363,7 @@ TEST(LibcameraDriver, DisconnectAndReturnReconnects) {
   m->remove("/base/fake/left");
   state->disconnect();
   ASSERT_TRUE(eventually([&] { return state->stats().releases == 1; }));
-  std::this_thread::sleep_for(60ms);
-  EXPECT_EQ(cam->state(), DriverState::Reconnecting);
+  EXPECT_TRUE(eventually([&] { return cam->state() == DriverState::Reconnecting; })) << to_string(cam->state());
   m->add(state);
   ASSERT_TRUE(eventually([&] { return cam->counters().reconnects == 1; }));
   ASSERT_TRUE(state->wait_for_queued(4, 3s));

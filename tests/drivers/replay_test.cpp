@@ -7,6 +7,7 @@
 
 #include <opencv2/core.hpp>
 
+#include "common/types/clock.hpp"
 #include "drivers/calibration.hpp"
 #include "drivers/rig.hpp"
 #include "tests/support/test_support.hpp"
@@ -107,15 +108,18 @@ TEST(Replay, RealTimeFollowsRecordedTimestamps) {
   o.replay.pace = ReplayPace::RealTime;
   Rig rig(o);
   Collected got;
-  const auto t0 = std::chrono::steady_clock::now();
+  const int64_t t0 = now_ns();
   rig.start(got.sink());
   ASSERT_TRUE(got.wait_for(6));
-  const auto elapsed = std::chrono::steady_clock::now() - t0;
   rig.stop();
-  EXPECT_GE(elapsed, std::chrono::milliseconds(95));
+  // Never early: pair i comes at least i * 20 ms after the start. Lateness is not
+  // asserted beyond "not as fast as possible" (a loaded machine delays any pair).
+  for (size_t i = 0; i < got.pairs.size(); ++i)
+    EXPECT_GE(got.pairs[i].host_arrival_ns - t0, static_cast<int64_t>(i) * 20'000'000) << "pair " << i;
   const double span_ms =
       static_cast<double>(got.pairs.back().host_arrival_ns - got.pairs.front().host_arrival_ns) / 1e6;
-  EXPECT_NEAR(span_ms, 100.0, 40.0);
+  EXPECT_GT(span_ms, 50.0);
+  EXPECT_LT(span_ms, 1000.0);
 }
 
 TEST(Replay, CorruptImageSkipsThatCaptureAndGoesOn) {

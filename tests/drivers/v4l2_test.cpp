@@ -410,6 +410,7 @@ TEST(V4l2Driver, UnplugAndReplugReconnectsAndResumes) {
   ASSERT_TRUE(fake->wait_for(
       "/dev/video0", [](const FakeV4l2Stats& s) { return s.open_fds == 0; }, 2s));
   EXPECT_EQ(fake->stats("/dev/video0").mapped, 0);
+  EXPECT_TRUE(eventually([&] { return cam.left().state() == DriverState::Reconnecting; }));
   std::this_thread::sleep_for(100ms);  // several failed attempts (backoff 10..40 ms)
   EXPECT_EQ(cam.left().state(), DriverState::Reconnecting);
   EXPECT_EQ(cam.left().counters().reconnects, 0u);

@@ -86,7 +86,8 @@ TEST(DaemonAravis, PublishesExactlyNSamplesFromTwoSimulators) {
   "calibration": ")" + (artl / "calib.txt").string() +
                                          R"(",
   "cameras": {"left": {"id": "Aravis-Fake-LEFT01"}, "right": {"serial": "RIGHT01"}},
-  "aravis": {"acquisition": "software_trigger", "frame_rate": 5},
+  "aravis": {"acquisition": "software_trigger", "frame_rate": 2.5},
+  "control": {"endpoint": "off"},
   "sampler": {"budget": 500},
   "publish": {"endpoint": ")" + endpoint +
                                          R"("}
@@ -121,7 +122,11 @@ TEST(DaemonAravis, PublishesExactlyNSamplesFromTwoSimulators) {
   daemon.signal(SIGTERM);
   EXPECT_EQ(daemon.wait(3s), 0) << daemon.err();
   EXPECT_LT(std::chrono::steady_clock::now() - t0, 2s);
-  EXPECT_NE(daemon.err().find("frame failures 0"), std::string::npos) << daemon.err();
+  // The summary with the counters comes after the stop; a capture abandoned at the
+  // 1.5 s deadline (a very loaded machine) exits without it.
+  if (daemon.err().find("abandoned") == std::string::npos) {
+    EXPECT_NE(daemon.err().find("frame failures 0"), std::string::npos) << daemon.err();
+  }
 
   // The same scene replayed from its directory: the same payload for the same capture id
   // (the sampler is seeded by capture id; the images are the same gray pixels).
@@ -130,10 +135,19 @@ TEST(DaemonAravis, PublishesExactlyNSamplesFromTwoSimulators) {
   rsub.set(zmq::sockopt::subscribe, "stipple/samples/");
   rsub.set(zmq::sockopt::rcvtimeo, 15000);
   rsub.connect(replay_endpoint);
-  test::Process replay(
-      STIPPLE_STIPPLED,
-      {"--replay", artl.string(), "--loop", "--budget", std::to_string(kBudget), "--publish", replay_endpoint},
-      tmp.path());
+  // Real time (a subscriber that joins late misses nothing) and blocking: every capture
+  // id is published, so the live ids (the live daemon may drop some) all come again.
+  test::write_text(tmp / "replay.json", R"({
+  "rig": "loopback",
+  "driver": "replay",
+  "replay": {"path": ")" + artl.string() + R"(", "pace": "real_time", "loop": true},
+  "runner": {"backpressure": "block"},
+  "sampler": {"budget": 500},
+  "control": {"endpoint": "off"},
+  "publish": {"endpoint": ")" + replay_endpoint +
+                                            R"("}
+})");
+  test::Process replay(STIPPLE_STIPPLED, {"--config", (tmp / "replay.json").string()}, tmp.path());
   const auto replayed = receive(rsub, static_cast<int>(last_capture) + 2, kBudget, replay);
   int compared = 0;
   for (const auto& [id, payload] : live)

@@ -28,7 +28,7 @@ class DaemonReplay : public ::testing::Test {
     daemon_ = std::make_unique<test::Process>(
         kStippled,
         std::vector<std::string>{"--replay", test::bundled_capture().string(), "--loop", "--budget",
-                                 std::to_string(kBudget), "--publish", endpoint_},
+                                 std::to_string(kBudget), "--publish", endpoint_, "--control", "off"},
         tmp_.path());
   }
   void TearDown() override {
@@ -124,7 +124,7 @@ TEST_F(DaemonReplay, SigintAndSigtermExitZeroPromptly) {
   ASSERT_TRUE(daemon_->running()) << daemon_->err();
   const auto t0 = std::chrono::steady_clock::now();
   daemon_->signal(SIGINT);
-  EXPECT_EQ(daemon_->wait(std::chrono::seconds(2)), 0) << daemon_->err();
+  EXPECT_EQ(daemon_->wait(std::chrono::seconds(5)), 0) << daemon_->err();
   EXPECT_LT(std::chrono::steady_clock::now() - t0, std::chrono::seconds(2));
   EXPECT_NE(daemon_->err().find("published"), std::string::npos);
 }
@@ -134,7 +134,7 @@ TEST(DaemonReplayFinite, ExitsZeroWhenTheReplayEnds) {
   std::string out, err;
   EXPECT_EQ(test::run(kStippled,
                       {"--replay", test::middlebury_dir("ArtL").string(), "--pace", "fast", "--publish",
-                       "ipc://" + (tmp / "s").string()},
+                       "ipc://" + (tmp / "s").string(), "--control", "off"},
                       &out, &err, std::chrono::seconds(30)),
             0)
       << err;

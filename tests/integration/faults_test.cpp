@@ -122,7 +122,8 @@ TEST(Faults, CalibrationAndImageSizesDisagreeIsRefusedAtStartUp) {
   const cv::Size size(width, 0);
   std::string out, err;
   const int rc =
-      test::run(kStippled, {"--replay", cap.string(), "--publish", "ipc://" + (tmp / "s").string()}, &out, &err, 60s);
+      test::run(kStippled, {"--replay", cap.string(), "--publish", "ipc://" + (tmp / "s").string(), "--control", "off"},
+                &out, &err, 60s);
   EXPECT_EQ(rc, 2) << err;
   EXPECT_NE(err.find("000000.png"), std::string::npos) << err;
   EXPECT_NE(err.find(std::to_string(size.width + 10)), std::string::npos) << "the error must give the sizes:\n" << err;

@@ -90,6 +90,7 @@ std::string rig_config(const std::string& endpoint) {
          artl("calib.txt").string() + R"(",
   "cameras": {"left": {"serial": "LEFT01"}, "right": {"serial": "RIGHT01"}},
   "aravis": {"acquisition": "software_trigger", "frame_rate": 5},
+  "control": {"endpoint": "off"},
   "sampler": {"budget": )" +
          std::to_string(kBudget) + R"(, "seed": 7},
   "publish": {"endpoint": ")" +
@@ -104,6 +105,8 @@ std::string replay_config(const fs::path& capture, const std::string& endpoint) 
   "driver": "replay",
   "replay": {"path": ")" +
          capture.string() + R"(", "pace": "real_time", "loop": true},
+  "runner": {"backpressure": "block"},
+  "control": {"endpoint": "off"},
   "sampler": {"budget": )" +
          std::to_string(kBudget) + R"(, "seed": 7},
   "publish": {"endpoint": ")" +

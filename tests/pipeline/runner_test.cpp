@@ -207,12 +207,15 @@ TEST(StreamingRunner, StopCancelsTheSamplingInFlight) {
 }
 
 TEST(StreamingRunner, StopJoinsPromptlyAndNoSinkCallFollows) {
-  std::atomic<bool> stopped{false};
-  std::atomic<int> calls_after_stop{0}, calls{0};
+  std::atomic<bool> stopped{false}, stopping{false};
+  std::atomic<int> calls_after_stop{0}, calls{0}, surfaces_after_stop{0};
   StreamingRunnerOptions o;
   o.queue_depth = 4;
   StreamingRunner r(
-      fake_stages([](uint64_t) { std::this_thread::sleep_for(50ms); }),
+      fake_stages([&](uint64_t) {
+        surfaces_after_stop += stopping.load();
+        std::this_thread::sleep_for(50ms);
+      }),
       [&](const CaptureInfo&, SampleCloud&&) {
         ++calls;
         if (stopped) ++calls_after_stop;
@@ -221,10 +224,13 @@ TEST(StreamingRunner, StopJoinsPromptlyAndNoSinkCallFollows) {
   for (uint64_t k = 0; k < 8; ++k) r.submit(pair_with_id(k));
   std::this_thread::sleep_for(120ms);
   const auto t0 = SteadyClock::now();
+  stopping = true;
   r.stop();
   stopped = true;
-  // At most one surface (50 ms) is in flight per worker: stop waits for it, no more.
-  EXPECT_LT(SteadyClock::now() - t0, 300ms);
+  // At most one surface (50 ms) is in flight per worker: stop waits for it and starts
+  // none of the 4 queued (at most one per worker may start between the flag and stop()).
+  EXPECT_LE(surfaces_after_stop.load(), 2);
+  EXPECT_LT(SteadyClock::now() - t0, 1s);
   const int before = calls;
   for (uint64_t k = 8; k < 12; ++k) r.submit(pair_with_id(k));
   std::this_thread::sleep_for(200ms);

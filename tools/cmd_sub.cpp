@@ -55,14 +55,15 @@ int run_sub(const SubOptions& o) {
     }
   }
   uint64_t received = 0, bad = 0;
-  std::map<std::string, uint64_t> next_seq, lost;  // per rig: seq gaps are drops on the way
-  const auto start = std::chrono::steady_clock::now();
+  std::map<std::string, uint64_t> next_seq, lost;      // per rig: seq gaps are drops on the way
+  auto last_cloud = std::chrono::steady_clock::now();  // --timeout counts from here
   while (!g_stop && (o.count == 0 || received < o.count)) {
     zmq::pollitem_t item{sub.handle(), 0, ZMQ_POLLIN, 0};
     zmq::poll(&item, 1, std::chrono::milliseconds(200));
     if (!(item.revents & ZMQ_POLLIN)) {
-      if (o.timeout_s > 0 && std::chrono::steady_clock::now() - start > std::chrono::duration<double>(o.timeout_s)) {
-        std::cerr << fmt::format("stipple sub: timed out after {} s with {} clouds\n", o.timeout_s, received);
+      if (o.timeout_s > 0 &&
+          std::chrono::steady_clock::now() - last_cloud > std::chrono::duration<double>(o.timeout_s)) {
+        std::cerr << fmt::format("stipple sub: no cloud for {} s; {} received, exiting\n", o.timeout_s, received);
         return 1;
       }
       continue;
@@ -90,6 +91,7 @@ int run_sub(const SubOptions& o) {
     if (auto it = next_seq.find(h.rig); it != next_seq.end() && h.seq > it->second) lost[h.rig] += h.seq - it->second;
     next_seq[h.rig] = h.seq + 1;
     ++received;
+    last_cloud = std::chrono::steady_clock::now();
     std::string file;
     if (!o.out_dir.empty()) {
       const auto dir = std::filesystem::path(o.out_dir) / h.rig;
@@ -139,7 +141,7 @@ void add_sub_command(CLI::App& app, int& exit_code) {
   cmd->add_option("-o,--out", o->out_dir, "output directory (a subdirectory per rig); none: print only");
   cmd->add_option("--count", o->count, "exit after this many clouds (0: until SIGINT)");
   cmd->add_option("--timeout", o->timeout_s,
-                  "exit 1 if no cloud arrived for this many seconds in all (0: wait forever)");
+                  "exit 1 if no cloud arrives for this many seconds (at the start or between clouds; 0: wait forever)");
   cmd->add_flag("-q,--quiet", o->quiet, "no line per cloud");
   auto* key = cmd->add_option("--curve-key", o->curve_key,
                               "CURVE: this client's secret certificate (stipple keygen NAME writes NAME.key_secret); "

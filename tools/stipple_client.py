@@ -35,7 +35,7 @@ def main():
         try:
             topic, head, body = sub.recv_multipart()
         except zmq.Again:
-            print(f"timed out after {args.timeout} s with {received} clouds", file=sys.stderr)
+            print(f"no cloud for {args.timeout} s; {received} received, exiting", file=sys.stderr)
             return 1
         meta = json.loads(head)
         cloud = numpy.frombuffer(body, dtype=numpy.dtype([tuple(f) for f in meta["fields"]]))

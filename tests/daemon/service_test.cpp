@@ -605,7 +605,7 @@ TEST(ServiceCurve, AnAllowedKeyReceivesAnUnknownKeyNothing) {
                 &out, &err),
             1)
       << out << err;
-  EXPECT_NE(err.find("timed out"), std::string::npos) << err;
+  EXPECT_NE(err.find("no cloud for 3 s"), std::string::npos) << err;
   EXPECT_NE(run(kStipple, {"sub", d.publish(), "--curve-key", (keys / "client.key_secret").string()}, &out, &err), 0);
   EXPECT_NE(err.find("server-key"), std::string::npos) << err;
   const auto after = d.request_raw(R"({"cmd": "stats"})", 30s, with(client));

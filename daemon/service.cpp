@@ -183,7 +183,7 @@ std::unique_ptr<Service::Chain> Service::make_chain(const config::Config& c) {
 void Service::start_chain(Chain& chain) {
   chain.rig->start([this, &chain](FramePair&& pair) {
     last_pair_ns_ = now_ns();
-    chain.runner->submit(std::move(pair));
+    if (!stopping_) chain.runner->submit(std::move(pair));
   });
 }
 
@@ -218,6 +218,7 @@ void Service::start() {
 }
 
 void Service::stop() {
+  stopping_ = true;
   {
     std::unique_lock lock(chain_mutex_);
     if (chain_) {

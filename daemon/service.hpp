@@ -109,6 +109,9 @@ class Service {
   std::mutex reload_mutex_;
 
   std::atomic<int64_t> last_pair_ns_{0};
+  // Set by stop(): pairs the rig still delivers while it stops are not submitted (a
+  // fast replay would otherwise spin, counting thousands of "dropped" captures).
+  std::atomic<bool> stopping_{false};
   std::atomic<uint64_t> rig_restarts_{0}, reloads_ok_{0}, reloads_refused_{0};
   std::atomic<int> status_interval_ms_{1000}, stall_timeout_ms_{3000};
   std::atomic<bool> reloading_{false};

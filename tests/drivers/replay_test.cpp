@@ -1,8 +1,6 @@
 #include <gtest/gtest.h>
 
-#include <condition_variable>
 #include <fstream>
-#include <mutex>
 #include <thread>
 
 #include <opencv2/core.hpp>
@@ -11,6 +9,7 @@
 #include "drivers/calibration.hpp"
 #include "drivers/rig.hpp"
 #include "tests/support/test_support.hpp"
+#include "tests/support/waiting.hpp"
 
 namespace stipple::drivers {
 namespace {
@@ -38,42 +37,26 @@ fs::path make_capture(const test::TempDir& tmp, int n, int64_t right_id_offset =
   return tmp / "cap";
 }
 
-struct Collected {
-  std::mutex m;
-  std::condition_variable cv;
-  std::vector<FramePair> pairs;
-  RigSynchronizer::PairSink sink() {
-    return [this](FramePair&& p) {
-      std::lock_guard l(m);
-      pairs.push_back(std::move(p));
-      cv.notify_all();
-    };
-  }
-  bool wait_for(size_t n, std::chrono::seconds timeout = std::chrono::seconds(20)) {
-    std::unique_lock l(m);
-    return cv.wait_for(l, timeout, [&] { return pairs.size() >= n; });
-  }
-};
-
 TEST(Replay, DeliversEveryPairInOrderThroughTheSynchronizer) {
   test::TempDir tmp;
   RigOptions o;
   o.replay.path = make_capture(tmp, 5);
   o.replay.pace = ReplayPace::AsFastAsPossible;
   Rig rig(o);
-  Collected got;
+  test::Inbox<FramePair> got;
   rig.start(got.sink());
-  ASSERT_TRUE(got.wait_for(5));
+  ASSERT_TRUE(got.wait_for(5, std::chrono::seconds(20)));
   for (int i = 0; i < 50 && !rig.finished(); ++i) std::this_thread::sleep_for(std::chrono::milliseconds(10));
   EXPECT_TRUE(rig.finished());
   rig.stop();
-  ASSERT_EQ(got.pairs.size(), 5u);
+  const std::vector<FramePair> pairs = got.take();
+  ASSERT_EQ(pairs.size(), 5u);
   for (size_t i = 0; i < 5; ++i) {
-    EXPECT_EQ(got.pairs[i].capture_id, i);
-    EXPECT_EQ(got.pairs[i].left.image.at<uint8_t>(0, 0), i);
-    EXPECT_EQ(got.pairs[i].right.image.at<uint8_t>(0, 0), i);
-    EXPECT_EQ(got.pairs[i].right.frame_id, got.pairs[i].left.frame_id + 3);
-    EXPECT_EQ(got.pairs[i].timestamp_ns, 1'000'000'000 + static_cast<int64_t>(i) * 20'000'000);  // recorded
+    EXPECT_EQ(pairs[i].capture_id, i);
+    EXPECT_EQ(pairs[i].left.image.at<uint8_t>(0, 0), i);
+    EXPECT_EQ(pairs[i].right.image.at<uint8_t>(0, 0), i);
+    EXPECT_EQ(pairs[i].right.frame_id, pairs[i].left.frame_id + 3);
+    EXPECT_EQ(pairs[i].timestamp_ns, 1'000'000'000 + static_cast<int64_t>(i) * 20'000'000);  // recorded
   }
   const RigStatus s = rig.status();
   EXPECT_EQ(s.sync.unpaired_left + s.sync.unpaired_right, 0u);
@@ -89,15 +72,16 @@ TEST(Replay, LoopContinuesIdsAndTimestamps) {
   o.replay.loop = true;
   o.replay.max_captures = 7;
   Rig rig(o);
-  Collected got;
+  test::Inbox<FramePair> got;
   rig.start(got.sink());
-  ASSERT_TRUE(got.wait_for(7));
+  ASSERT_TRUE(got.wait_for(7, std::chrono::seconds(20)));
   rig.stop();
-  ASSERT_EQ(got.pairs.size(), 7u);
+  const std::vector<FramePair> pairs = got.take();
+  ASSERT_EQ(pairs.size(), 7u);
   for (size_t i = 1; i < 7; ++i) {
-    EXPECT_GT(got.pairs[i].left.frame_id, got.pairs[i - 1].left.frame_id);
-    EXPECT_GT(got.pairs[i].timestamp_ns, got.pairs[i - 1].timestamp_ns);
-    EXPECT_EQ(got.pairs[i].left.image.at<uint8_t>(0, 0), i % 3);
+    EXPECT_GT(pairs[i].left.frame_id, pairs[i - 1].left.frame_id);
+    EXPECT_GT(pairs[i].timestamp_ns, pairs[i - 1].timestamp_ns);
+    EXPECT_EQ(pairs[i].left.image.at<uint8_t>(0, 0), i % 3);
   }
 }
 
@@ -107,17 +91,17 @@ TEST(Replay, RealTimeFollowsRecordedTimestamps) {
   o.replay.path = make_capture(tmp, 6);  // 20 ms apart: 100 ms from first to last
   o.replay.pace = ReplayPace::RealTime;
   Rig rig(o);
-  Collected got;
+  test::Inbox<FramePair> got;
   const int64_t t0 = now_ns();
   rig.start(got.sink());
-  ASSERT_TRUE(got.wait_for(6));
+  ASSERT_TRUE(got.wait_for(6, std::chrono::seconds(20)));
   rig.stop();
+  const std::vector<FramePair> pairs = got.take();
   // Never early: pair i comes at least i * 20 ms after the start. Lateness is not
   // asserted beyond "not as fast as possible" (a loaded machine delays any pair).
-  for (size_t i = 0; i < got.pairs.size(); ++i)
-    EXPECT_GE(got.pairs[i].host_arrival_ns - t0, static_cast<int64_t>(i) * 20'000'000) << "pair " << i;
-  const double span_ms =
-      static_cast<double>(got.pairs.back().host_arrival_ns - got.pairs.front().host_arrival_ns) / 1e6;
+  for (size_t i = 0; i < pairs.size(); ++i)
+    EXPECT_GE(pairs[i].host_arrival_ns - t0, static_cast<int64_t>(i) * 20'000'000) << "pair " << i;
+  const double span_ms = static_cast<double>(pairs.back().host_arrival_ns - pairs.front().host_arrival_ns) / 1e6;
   EXPECT_GT(span_ms, 50.0);
   EXPECT_LT(span_ms, 1000.0);
 }
@@ -130,13 +114,14 @@ TEST(Replay, CorruptImageSkipsThatCaptureAndGoesOn) {
   o.replay.path = cap;
   o.replay.pace = ReplayPace::AsFastAsPossible;
   Rig rig(o);
-  Collected got;
+  test::Inbox<FramePair> got;
   rig.start(got.sink());
-  ASSERT_TRUE(got.wait_for(3));
+  ASSERT_TRUE(got.wait_for(3, std::chrono::seconds(20)));
   for (int i = 0; i < 100 && !rig.finished(); ++i) std::this_thread::sleep_for(std::chrono::milliseconds(10));
   rig.stop();
-  ASSERT_EQ(got.pairs.size(), 3u);
-  EXPECT_EQ(got.pairs[2].left.image.at<uint8_t>(0, 0), 3);
+  const std::vector<FramePair> pairs = got.take();
+  ASSERT_EQ(pairs.size(), 3u);
+  EXPECT_EQ(pairs[2].left.image.at<uint8_t>(0, 0), 3);
   const RigStatus s = rig.status();
   EXPECT_EQ(s.cameras[0].counters.failures, 1u);
   EXPECT_EQ(s.sync.unpaired_right, 1u);  // its partner, dropped and counted
@@ -149,7 +134,7 @@ TEST(Replay, StopIsPromptInRealTime) {
   o.replay.loop = true;
   o.replay.period_ns = 10'000'000'000;
   Rig rig(o);
-  Collected got;
+  test::Inbox<FramePair> got;
   rig.start(got.sink());
   std::this_thread::sleep_for(std::chrono::milliseconds(50));
   const auto t0 = std::chrono::steady_clock::now();
@@ -186,17 +171,18 @@ TEST(Replay, DeliversTheRecordedCaptureIds) {
   o.replay.loop = true;
   o.replay.max_captures = 8;
   Rig rig(o);
-  Collected got;
+  test::Inbox<FramePair> got;
   rig.start(got.sink());
-  ASSERT_TRUE(got.wait_for(8));
+  ASSERT_TRUE(got.wait_for(8, std::chrono::seconds(20)));
   rig.stop();
-  ASSERT_EQ(got.pairs.size(), 8u);
+  const std::vector<FramePair> pairs = got.take();
+  ASSERT_EQ(pairs.size(), 8u);
   // The second pass continues above the recorded range (17..21: 5 ids).
   const uint64_t expected[] = {17, 18, 20, 21, 22, 23, 25, 26};
   for (size_t i = 0; i < 8; ++i) {
-    EXPECT_EQ(got.pairs[i].capture_id, expected[i]) << "pair " << i;
-    EXPECT_EQ(got.pairs[i].left.image.at<uint8_t>(0, 0), i % 4);
-    EXPECT_EQ(got.pairs[i].right.image.at<uint8_t>(0, 0), i % 4);
+    EXPECT_EQ(pairs[i].capture_id, expected[i]) << "pair " << i;
+    EXPECT_EQ(pairs[i].left.image.at<uint8_t>(0, 0), i % 4);
+    EXPECT_EQ(pairs[i].right.image.at<uint8_t>(0, 0), i % 4);
   }
   EXPECT_EQ(rig.status().sync.unpaired_left + rig.status().sync.unpaired_right, 0u);
 }
@@ -214,7 +200,7 @@ TEST(Replay, LoopedPassesDeliverTheFirstPassDecodedImages) {
     o.replay.max_captures = 6;
     o.replay.cache_mib = cache_mib;
     Rig rig(o);
-    Collected got;
+    test::Inbox<FramePair> got;
     auto sink = got.sink();
     // Lockstep: while the first pass's last pair is being delivered, neither side has
     // read a frame of the second pass yet.
@@ -225,16 +211,17 @@ TEST(Replay, LoopedPassesDeliverTheFirstPassDecodedImages) {
     });
     got.wait_for(6, std::chrono::seconds(cache_mib ? 20 : 2));
     rig.stop();
+    const std::vector<FramePair> pairs = got.take();
     if (cache_mib == 0) {
-      EXPECT_EQ(got.pairs.size(), 2u);
+      EXPECT_EQ(pairs.size(), 2u);
       EXPECT_EQ(rig.status().cameras[0].counters.failures, 4u);
       continue;
     }
-    ASSERT_EQ(got.pairs.size(), 6u);
+    ASSERT_EQ(pairs.size(), 6u);
     for (size_t i = 0; i < 6; ++i) {
-      EXPECT_EQ(got.pairs[i].capture_id, i) << "pair " << i;
-      EXPECT_EQ(cv::countNonZero(got.pairs[i].left.image != static_cast<int>(i % 2)), 0) << "pair " << i;
-      EXPECT_EQ(cv::countNonZero(got.pairs[i].right.image != static_cast<int>(i % 2)), 0) << "pair " << i;
+      EXPECT_EQ(pairs[i].capture_id, i) << "pair " << i;
+      EXPECT_EQ(cv::countNonZero(pairs[i].left.image != static_cast<int>(i % 2)), 0) << "pair " << i;
+      EXPECT_EQ(cv::countNonZero(pairs[i].right.image != static_cast<int>(i % 2)), 0) << "pair " << i;
     }
     EXPECT_EQ(rig.status().cameras[0].counters.failures, 0u);
   }

@@ -5,6 +5,7 @@
 #include <optional>
 
 #include "common/types/sample_cloud.hpp"
+#include "pipeline/simd.hpp"
 #include "pipeline/thinning.hpp"
 #include "pipeline/window_sum.hpp"
 
@@ -131,15 +132,7 @@ std::optional<cv::Point> branch_meeting_point(const cv::Mat& skel, const std::ve
 // tensor_eigenvalues with a fixed number of Newton steps, as selects instead of
 // branches so that the compiler vectorises it (restrict: the arrays do not overlap);
 // late[i] > 0 where the last step was not yet negligible (near-triple roots converge
-// slowly): the caller redoes those one by one. Cloned for AVX2 (four doubles a lane
-// instead of two), chosen at run time: the same values, as AVX2 brings no FMA. Not
-// under ThreadSanitizer: its runtime is not up yet when the loader runs the clone's
-// resolver (the test executables crashed at start).
-#if defined(__SANITIZE_THREAD__)
-#define STIPPLE_AVX2_CLONE
-#else
-#define STIPPLE_AVX2_CLONE __attribute__((target_clones("avx2", "default")))
-#endif
+// slowly): the caller redoes those one by one. Cloned for AVX2 (simd.hpp).
 STIPPLE_AVX2_CLONE void eigenvalues_fixed_steps(size_t n, const float* __restrict xx, const float* __restrict xy,
                                                 const float* __restrict xz, const float* __restrict yy,
                                                 const float* __restrict yz, const float* __restrict zz,

@@ -4,9 +4,63 @@
 #include <limits>
 #include <opencv2/core.hpp>
 
+#include "pipeline/simd.hpp"
 #include "pipeline/window_sum.hpp"
 
 namespace stipple::pipeline {
+
+namespace {
+
+struct PlaneConstants {
+  double q03, q13, q23, offset;  // from Q; offset: Middlebury's doffs
+};
+constexpr int kOut = 5;  // per pixel: the normal, the fitted disparity, 1 if degenerate
+
+// The plane fits of n pixels of row v, from their window sums (channel c of pixel i
+// at S[c * stride + i]; u[i] its column) to out (channel c at out[c * stride + i]).
+// A division and a square root per pixel make one pixel a chain of latencies; as
+// selects instead of branches the loop vectorises over the row (simd.hpp: cloned for
+// AVX2), with the same values as the branches.
+STIPPLE_AVX2_CLONE void fit_planes(size_t n, size_t stride, int row, const PlaneConstants& k,
+                                   const double* __restrict u_of, const double* __restrict S, float* __restrict out) {
+  const double vv = row, q03 = k.q03, q13 = k.q13, q23 = k.q23, offset = k.offset;
+  for (size_t i = 0; i < n; ++i) {
+    const double u = u_of[i];
+    const auto sum = [&](size_t c) { return S[c * stride + i]; };
+    const double S1 = sum(0), Sx = sum(1), Sxx = sum(2), Sd = sum(3), Sxd = sum(4);
+    const double Sy = sum(5) - vv * S1;
+    const double Syy = sum(6) - 2 * vv * sum(5) + vv * vv * S1;
+    const double Sxy = sum(7) - vv * Sx;
+    const double Syd = sum(8) - vv * Sd;
+    // Normal equations of d = a x + b y + c over the window, by Cramer's rule:
+    // [Sxx Sxy Sx; Sxy Syy Sy; Sx Sy S1] (a b c) = (Sxd Syd Sd).
+    const double m00 = Syy * S1 - Sy * Sy, m01 = Sxy * S1 - Sy * Sx, m02 = Sxy * Sy - Syy * Sx;
+    const double det = Sxx * m00 - Sxy * m01 + Sx * m02;
+    // A degenerate window (a line of pixels, too few points) has no plane: keep its
+    // mean disparity and a fronto-parallel normal.
+    const bool plane = S1 >= 6 && std::abs(det) > 1e-6 * S1 * S1 * S1;
+    const double inv = 1 / (plane ? det : 1.0);  // one division, not three
+    const double a = plane ? (Sxd * m00 - Sxy * (Syd * S1 - Sy * Sd) + Sx * (Syd * Sy - Syy * Sd)) * inv : 0.0;
+    const double b = plane ? (Sxx * (Syd * S1 - Sy * Sd) - Sxd * m01 + Sx * (Sxy * Sd - Syd * Sx)) * inv : 0.0;
+    const double c = plane ? (Sxx * (Syy * Sd - Sy * Syd) - Sxy * (Sxy * Sd - Sx * Syd) + Sxd * m02) * inv : Sd / S1;
+    // c is the fitted disparity at (u, v); the plane in absolute coordinates is
+    // d = a u' + b v' + (c - a u - b v).
+    const double C = c - a * u - b * vv;
+    double nx = a, ny = b, nz = (C + offset - a * q03 - b * q13) / q23;
+    const double len = std::sqrt(nx * nx + ny * ny + nz * nz);
+    const double inv_len = 1 / (len > 0 ? len : 1.0);
+    nx *= inv_len, ny *= inv_len, nz *= inv_len;
+    // Towards the camera: the pixel's ray and the normal point against each other.
+    const bool away = nx * (u + q03) + ny * (vv + q13) + nz * q23 > 0;
+    out[i] = static_cast<float>(away ? -nx : nx);
+    out[stride + i] = static_cast<float>(away ? -ny : ny);
+    out[2 * stride + i] = static_cast<float>(away ? -nz : nz);
+    out[3 * stride + i] = static_cast<float>(c);
+    out[4 * stride + i] = plane ? 0.0f : 1.0f;
+  }
+}
+
+}  // namespace
 
 Normals estimate_normals(const cv::Mat& disparity, const PoiGraph& g, const cv::Mat& Q, const NormalsOptions& o) {
   CV_CheckTypeEQ(disparity.type(), CV_32FC1, "disparity px");
@@ -50,45 +104,41 @@ Normals estimate_normals(const cv::Mat& disparity, const PoiGraph& g, const cv::
         });
   };
 
-  // Column pass: the window sums, then the 3x3 solve, written in place.
+  // Column pass: the window sums of a row's pixels, gathered channel by channel, then
+  // the row's plane fits solved together (fit_planes) and written in place.
+  const auto stride = static_cast<size_t>(w);
+  std::vector<double> sums(kC * stride), us(stride);
+  std::vector<float> out(kOut * stride);
+  std::vector<int> cols;
+  cols.reserve(stride);
+  const PlaneConstants k{q03, q13, q23, offset};
   size_t degenerate = 0;
+  int row = -1;
+  const auto flush = [&] {
+    const size_t m = cols.size();
+    fit_planes(m, stride, row, k, us.data(), sums.data(), out.data());
+    auto* nrm = r.normals.ptr<cv::Vec3f>(row);
+    auto* disp = r.disparity.ptr<float>(row);
+    const float* d = disparity.ptr<float>(row);
+    for (size_t i = 0; i < m; ++i) {
+      const int u = cols[i];
+      nrm[u] = cv::Vec3f(out[i], out[stride + i], out[2 * stride + i]);
+      disp[u] = o.smooth ? out[3 * stride + i] : d[u];
+      degenerate += out[4 * stride + i] != 0;
+    }
+    cols.clear();
+  };
   for_each_window_sum<kC>(g, n, row_values, [&](int u, int v, const double* lo, const double* hi) {
-    const auto sum = [&](int c) { return hi[c] - lo[c]; };
-    const double S1 = sum(0), Sx = sum(1), Sxx = sum(2), Sd = sum(3), Sxd = sum(4);
-    const double vv = v;
-    const double Sy = sum(5) - vv * S1;
-    const double Syy = sum(6) - 2 * vv * sum(5) + vv * vv * S1;
-    const double Sxy = sum(7) - vv * Sx;
-    const double Syd = sum(8) - vv * Sd;
-    // Normal equations of d = a x + b y + c over the window, by Cramer's rule:
-    // [Sxx Sxy Sx; Sxy Syy Sy; Sx Sy S1] (a b c) = (Sxd Syd Sd).
-    const double m00 = Syy * S1 - Sy * Sy, m01 = Sxy * S1 - Sy * Sx, m02 = Sxy * Sy - Syy * Sx;
-    const double det = Sxx * m00 - Sxy * m01 + Sx * m02;
-    // A degenerate window (a line of pixels, too few points) has no plane: keep its
-    // mean disparity and a fronto-parallel normal.
-    double a = 0, b = 0, c = Sd / S1;
-    if (S1 >= 6 && std::abs(det) > 1e-6 * S1 * S1 * S1) {
-      const double inv = 1 / det;  // one division, not three: the loop is division-bound
-      a = (Sxd * m00 - Sxy * (Syd * S1 - Sy * Sd) + Sx * (Syd * Sy - Syy * Sd)) * inv;
-      b = (Sxx * (Syd * S1 - Sy * Sd) - Sxd * m01 + Sx * (Sxy * Sd - Syd * Sx)) * inv;
-      c = (Sxx * (Syy * Sd - Sy * Syd) - Sxy * (Sxy * Sd - Sx * Syd) + Sxd * m02) * inv;
-    } else {
-      ++degenerate;
+    if (v != row) {
+      if (row >= 0) flush();
+      row = v;
     }
-    // c is the fitted disparity at (u, v); the plane in absolute coordinates is
-    // d = a u' + b v' + (c - a u - b v).
-    const double C = c - a * u - b * vv;
-    double nx = a, ny = b, nz = (C + offset - a * q03 - b * q13) / q23;
-    const double len = std::sqrt(nx * nx + ny * ny + nz * nz);
-    if (len > 0) {
-      const double inv_len = 1 / len;
-      nx *= inv_len, ny *= inv_len, nz *= inv_len;
-    }
-    // Towards the camera: the pixel's ray and the normal point against each other.
-    if (nx * (u + q03) + ny * (vv + q13) + nz * q23 > 0) nx = -nx, ny = -ny, nz = -nz;
-    r.normals.at<cv::Vec3f>(v, u) = cv::Vec3f(static_cast<float>(nx), static_cast<float>(ny), static_cast<float>(nz));
-    r.disparity.at<float>(v, u) = o.smooth ? static_cast<float>(c) : disparity.at<float>(v, u);
+    const size_t i = cols.size();
+    cols.push_back(u);
+    us[i] = u;
+    for (size_t c = 0; c < kC; ++c) sums[c * stride + i] = hi[c] - lo[c];
   });
+  if (row >= 0) flush();
   r.degenerate = degenerate;
   return r;
 }

@@ -3,6 +3,8 @@
 #include <cmath>
 #include <opencv2/core.hpp>
 
+#include "pipeline/simd.hpp"
+
 namespace stipple::pipeline {
 
 PoiGraph::PoiGraph(const cv::Mat& poi, const cv::Mat& disparity, const PoiGraphOptions& o)
@@ -53,6 +55,29 @@ PoiGraph::PoiGraph(const cv::Mat& poi, const std::array<std::vector<float>, 4>& 
       }
 }
 
+namespace {
+
+// The lengths of one row's edges in direction `dir` (du, dstep = dv * width): from p0[i]
+// to p1[i]; cut or absent edges (negative) stay so, a joined edge to a pixel that left
+// the POI becomes absent. As selects so that the loop vectorises (simd.hpp).
+STIPPLE_AVX2_CLONE void measure_row(size_t n, size_t dir, int du, int dstep, const float* __restrict p0,
+                                    const float* __restrict p1, const uint8_t* __restrict poi,
+                                    std::array<float, 4>* __restrict len) {
+  const int step = dstep + du;
+  for (size_t i = 0; i < n; ++i) {
+    const float l = len[i][dir];
+    const float e0 = p1[3 * i] - p0[3 * i], e1 = p1[3 * i + 1] - p0[3 * i + 1], e2 = p1[3 * i + 2] - p0[3 * i + 2];
+    float dd = e0 * e0;  // in cv::Vec3f::dot's order: the same value
+    dd += e1 * e1;
+    dd += e2 * e2;
+    const bool both = (poi[i] != 0) & (poi[static_cast<ptrdiff_t>(i) + step] != 0);
+    const float measured = both ? std::sqrt(dd) : -1.0f;
+    len[i][dir] = l < 0 ? l : measured;
+  }
+}
+
+}  // namespace
+
 void PoiGraph::measure(const cv::Mat& points) {
   CV_CheckTypeEQ(points.type(), CV_32FC3, "points m");
   CV_CheckEQ(points.cols, w_, "");
@@ -66,19 +91,10 @@ void PoiGraph::measure(const cv::Mat& points) {
   for (size_t dir = 0; dir < 4; ++dir) {
     const int du = kDu[dir], dv = kDv[dir];
     for (int v = 0; v + dv < h_; ++v) {
-      const auto* p0 = points.ptr<cv::Vec3f>(v);
-      const auto* p1 = points.ptr<cv::Vec3f>(v + dv);
-      for (int u = std::max(0, -du); u < w_ && u + du < w_; ++u) {
-        const auto i = static_cast<size_t>(v * w_ + u);
-        float& len = len_[i][dir];
-        if (len < 0) continue;
-        if (!poi_[i] || !poi_[static_cast<size_t>((v + dv) * w_ + u + du)]) {
-          len = -1.0f;
-          continue;
-        }
-        const cv::Vec3f e = p1[u + du] - p0[u];
-        len = std::sqrt(e.dot(e));
-      }
+      const int u0 = std::max(0, -du), u1 = std::min(w_, w_ - du);
+      const auto row = static_cast<size_t>(v * w_);
+      measure_row(static_cast<size_t>(u1 - u0), dir, du, w_ * dv, points.ptr<float>(v) + 3 * u0,
+                  points.ptr<float>(v + dv) + 3 * (u0 + du), poi_.data() + row + u0, len_.data() + row + u0);
     }
   }
 }

@@ -31,9 +31,12 @@ enum class Backpressure {
 struct StreamingRunnerOptions {
   size_t queue_depth = 2;  // captures waiting for a surface worker
   Backpressure backpressure = Backpressure::DropOldest;
-  int surface_workers = 0;         // threads building surfaces at once; 0: one per core, at most 2
-  size_t surface_queue_depth = 1;  // finished surfaces waiting for the sampler
-  size_t cloud_queue_depth = 2;    // clouds waiting for the sink
+  int surface_workers = 0;  // threads building surfaces at once; 0: one per core, at most 2
+  // Finished surfaces waiting for the sampler. Two: with one, a worker that finished
+  // the capture after next waits for the sampler while its core idles (the daemon used
+  // 1.90 of 2 cores; 1.97 with two).
+  size_t surface_queue_depth = 2;
+  size_t cloud_queue_depth = 2;  // clouds waiting for the sink
 };
 
 class StreamingRunner final : public Runner {

@@ -115,6 +115,36 @@ TEST_F(DaemonReplay, StippleSubWritesPlyFiles) {
   EXPECT_NE(out.find("1500/1500 samples"), std::string::npos) << out;
 }
 
+TEST_F(DaemonReplay, StippleSubTimeoutCountsFromTheLastCloud) {
+  // --timeout is the time without a cloud, not since the start: a sub that runs longer
+  // than it while clouds flow exits only that long after they stop.
+  using Clock = std::chrono::steady_clock;
+  test::Process sub(kStipple, {"sub", endpoint_, "--timeout", "6"}, tmp_.path());
+  zmq::socket_t own = subscribe();
+  const auto start = Clock::now();
+  auto last_cloud = start;
+  int clouds = 0;
+  while (Clock::now() - start < std::chrono::seconds(9)) {
+    zmq::message_t m;
+    ASSERT_TRUE(own.recv(m)) << "no cloud within 20 s; daemon log:\n" << daemon_->err();
+    if (!m.more()) {
+      ++clouds;
+      last_cloud = Clock::now();
+    }
+  }
+  ASSERT_GE(clouds, 2);
+  daemon_->signal(SIGTERM);
+  ASSERT_EQ(daemon_->wait(std::chrono::seconds(5)), 0) << daemon_->err();
+  EXPECT_EQ(sub.wait(std::chrono::seconds(30)), 1) << sub.err();
+  EXPECT_GE(Clock::now() - last_cloud, std::chrono::seconds(5)) << sub.err();
+  const std::string err = sub.err();
+  EXPECT_NE(err.find("no cloud for 6 s; "), std::string::npos) << err;
+  const auto at = err.find(" received, exiting");
+  ASSERT_NE(at, std::string::npos) << err;
+  const auto from = err.rfind(' ', at - 1) + 1;
+  EXPECT_GE(std::stoi(err.substr(from, at - from)), 1) << err;
+}
+
 TEST_F(DaemonReplay, SigintAndSigtermExitZeroPromptly) {
   // Signal once a cloud is out, so that the handlers are surely installed (a fixed
   // sleep raced the slower start-up of a sanitized build).

@@ -222,6 +222,7 @@ void Service::stop() {
   {
     std::unique_lock lock(chain_mutex_);
     if (chain_) {
+      if (rig_at_stop_.empty()) rig_at_stop_ = counters(*chain_);
       chain_->runner->stop();  // first: a rig thread blocked in submit() returns at once
       chain_->rig->stop();
     }
@@ -627,7 +628,11 @@ std::string Service::status_line() const {
 
 std::string Service::summary() const {
   std::shared_lock lock(chain_mutex_);
-  const auto c = counters(*chain_);
+  auto c = counters(*chain_);
+  // What the rig delivered up to the stop: a fast replay goes on pairing until its
+  // thread is joined, pairs the service no longer takes in.
+  for (const char* k : {"pairs", "unpaired_left", "unpaired_right", "frame_failures"})
+    if (rig_at_stop_.contains(k)) c[k] = rig_at_stop_.at(k);
   return fmt::format("published {} clouds; pairs {}, unpaired {}+{}, dropped {}, failed {}, frame failures {}",
                      publisher_->published(), c.at("pairs"), c.at("unpaired_left"), c.at("unpaired_right"),
                      c.at("dropped"), c.at("failed"), c.at("frame_failures"));

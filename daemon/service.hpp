@@ -112,6 +112,7 @@ class Service {
   // Set by stop(): pairs the rig still delivers while it stops are not submitted (a
   // fast replay would otherwise spin, counting thousands of "dropped" captures).
   std::atomic<bool> stopping_{false};
+  std::map<std::string, uint64_t> rig_at_stop_;  // the rig's counters when stop() began (for summary())
   std::atomic<uint64_t> rig_restarts_{0}, reloads_ok_{0}, reloads_refused_{0};
   std::atomic<int> status_interval_ms_{1000}, stall_timeout_ms_{3000};
   std::atomic<bool> reloading_{false};

@@ -159,6 +159,41 @@ TEST_F(DaemonReplay, SigintAndSigtermExitZeroPromptly) {
   EXPECT_NE(daemon_->err().find("published"), std::string::npos);
 }
 
+TEST(DaemonReplayFast, ExitSummaryCountsOnlyTheCapturesAbandonedAtStop) {
+  // A fast replay hands the runner pairs as fast as it takes them; pairs that come
+  // once the daemon is stopping are not captures it dropped (the summary once said
+  // "dropped 3233" after a clean SIGTERM). Dropped at stop: the waiting ones (queue
+  // depth 2) and at most one submit blocked on a full queue.
+  test::TempDir tmp;
+  const std::string endpoint = "ipc://" + (tmp / "s").string();
+  test::Process d(kStippled,
+                  {"--replay", test::bundled_capture().string(), "--loop", "--pace", "fast", "--budget", "1500",
+                   "--publish", endpoint, "--control", "off"},
+                  tmp.path());
+  zmq::context_t ctx{1};
+  zmq::socket_t sub(ctx, zmq::socket_type::sub);
+  sub.set(zmq::sockopt::subscribe, "stipple/samples/");
+  sub.set(zmq::sockopt::rcvtimeo, 20000);
+  sub.set(zmq::sockopt::linger, 0);
+  sub.connect(endpoint);
+  zmq::message_t m;
+  ASSERT_TRUE(sub.recv(m)) << "no cloud within 20 s; daemon log:\n" << d.err();
+  std::this_thread::sleep_for(std::chrono::seconds(1));  // a few more pairs through
+  d.signal(SIGTERM);
+  ASSERT_EQ(d.wait(std::chrono::seconds(5)), 0) << d.err();
+  const std::string log = d.err();
+  const auto at = log.find("published ");
+  ASSERT_NE(at, std::string::npos) << log;
+  const auto dropped = log.find(", dropped ", at);
+  ASSERT_NE(dropped, std::string::npos) << log;
+  EXPECT_LE(std::stoi(log.substr(dropped + 10)), 3) << log.substr(at);
+  // Pairs: those delivered until the stop, so published plus those in flight
+  // (queued, in the surface workers, the sampler and the sink: fewer than 12).
+  const auto pairs = log.find("; pairs ", at);
+  ASSERT_NE(pairs, std::string::npos) << log;
+  EXPECT_LE(std::stoi(log.substr(pairs + 8)), std::stoi(log.substr(at + 10)) + 12) << log.substr(at);
+}
+
 TEST(DaemonReplayFinite, ExitsZeroWhenTheReplayEnds) {
   test::TempDir tmp;
   std::string out, err;

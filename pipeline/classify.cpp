@@ -70,6 +70,8 @@ std::optional<cv::Point> branch_meeting_point(const cv::Mat& skel, const std::ve
   const cv::Point start = cluster.front();
   if (max_move <= 0) return start;
   const int w = skel.cols, h = skel.rows;
+  CV_Assert(skel.isContinuous());
+  const uint8_t* sk = skel.ptr<uint8_t>(0);
   // Breadth-first from the cluster along the skeleton, labelling pixels by branch.
   ++walk.now;
   std::vector<cv::Point> queue(cluster.begin(), cluster.end());
@@ -86,8 +88,9 @@ std::optional<cv::Point> branch_meeting_point(const cv::Mat& skel, const std::ve
     if (dp >= kBranchFar) continue;
     for (int i = 0; i < 8; ++i) {
       const cv::Point q(p.x + kCu[i], p.y + kCv[i]);
-      if (!on(skel, q.x, q.y)) continue;
+      if (q.x < 0 || q.y < 0 || q.x >= w || q.y >= h) continue;
       const auto kq = static_cast<size_t>(q.y * w + q.x);
+      if (!sk[kq]) continue;
       if (walk.stamp[kq] == walk.now) continue;
       walk.stamp[kq] = walk.now;
       walk.dist[kq] = dp + 1;
@@ -170,18 +173,20 @@ STIPPLE_AVX2_CLONE void eigenvalues_fixed_steps(size_t n, const float* __restric
 }  // namespace
 
 void TensorBatch::add(int pixel_u, const float* t) {
-  u.push_back(pixel_u);
-  for (int c = 0; c < 6; ++c) m[c].push_back(t[c]);
-}
-
-void TensorBatch::clear() {
-  u.clear();
-  for (auto& c : m) c.clear();
+  if (n_ == u.size()) {  // grown rarely: a row's batch is reused for the next
+    const size_t cap = std::max<size_t>(64, 2 * n_);
+    u.resize(cap);
+    for (auto& c : m) c.resize(cap);
+  }
+  u[n_] = pixel_u;
+  for (size_t c = 0; c < 6; ++c) m[c][n_] = t[c];
+  ++n_;
 }
 
 void TensorBatch::solve() {
-  const size_t n = u.size();
-  l1.resize(n), l2.resize(n), l3.resize(n), late.resize(n);
+  const size_t n = n_;
+  for (auto* v : {&l1, &l2, &l3, &late})
+    if (v->size() < n) v->resize(u.size());
   const float *xx = m[0].data(), *xy = m[1].data(), *xz = m[2].data(), *yy = m[3].data(), *yz = m[4].data(),
               *zz = m[5].data();
   eigenvalues_fixed_steps(n, xx, xy, xz, yy, yz, zz, l1.data(), l2.data(), l3.data(), late.data());

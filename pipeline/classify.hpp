@@ -53,15 +53,19 @@ int branches(const cv::Mat& skeleton, int u, int v);
 cv::Vec3d tensor_eigenvalues(double xx, double xy, double xz, double yy, double yz, double zz);
 
 // tensor_eigenvalues for many tensors at once (a row of pixels), vectorised: add()
-// each tensor (6 channels xx xy xz yy yz zz) with its column, solve(), read l1 l2 l3.
+// each tensor (6 channels xx xy xz yy yz zz) with its column, solve(), read l1 l2 l3
+// (the first size() entries; the arrays keep their length across clear()).
 struct TensorBatch {
   std::vector<int> u;
   std::array<std::vector<float>, 6> m;
   std::vector<float> l1, l2, l3, late;
   void add(int pixel_u, const float* t);
   void solve();
-  void clear();
-  size_t size() const { return u.size(); }
+  void clear() { n_ = 0; }
+  size_t size() const { return n_; }
+
+ private:
+  size_t n_ = 0;
 };
 
 // Removes branches that end freely and are shorter than `length` pixels.

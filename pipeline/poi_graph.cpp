@@ -7,55 +7,24 @@
 
 namespace stipple::pipeline {
 
-PoiGraph::PoiGraph(const cv::Mat& poi, const cv::Mat& disparity, const PoiGraphOptions& o)
-    : w_(poi.cols), h_(poi.rows), options_(o) {
-  CV_CheckTypeEQ(poi.type(), CV_8UC1, "POI mask");
-  CV_CheckTypeEQ(disparity.type(), CV_32FC1, "disparity px");
-  CV_Assert(poi.size() == disparity.size());
-  const size_t n = static_cast<size_t>(w_) * static_cast<size_t>(h_);
-  poi_.resize(n);
-  for (int v = 0; v < h_; ++v)
-    for (int u = 0; u < w_; ++u) poi_[static_cast<size_t>(v * w_ + u)] = poi.at<uint8_t>(v, u) ? 1 : 0;
-  const auto cut = static_cast<float>(o.cut_disparity);
-  len_.assign(n, {-1.0f, -1.0f, -1.0f, -1.0f});
-  for (size_t dir = 0; dir < 4; ++dir) {
-    const int du = kDu[dir], dv = kDv[dir];
-    for (int v = 0; v + dv < h_; ++v) {
-      const auto* m0 = poi.ptr<uint8_t>(v);
-      const auto* m1 = poi.ptr<uint8_t>(v + dv);
-      const auto* d0 = disparity.ptr<float>(v);
-      const auto* d1 = disparity.ptr<float>(v + dv);
-      for (int u = std::max(0, -du); u < w_ && u + du < w_; ++u) {
-        if (!m0[u] || !m1[u + du]) continue;
-        if (!(std::abs(d0[u] - d1[u + du]) <= cut)) {
-          ++cut_;
-          continue;
-        }
-        len_[static_cast<size_t>(v * w_ + u)][dir] = 0.0f;
-      }
-    }
-  }
-}
-
-PoiGraph::PoiGraph(const cv::Mat& poi, const std::array<std::vector<float>, 4>& length, const PoiGraphOptions& o)
-    : w_(poi.cols), h_(poi.rows), options_(o) {
-  CV_CheckTypeEQ(poi.type(), CV_8UC1, "POI mask");
-  const size_t n = static_cast<size_t>(w_) * static_cast<size_t>(h_);
-  poi_.resize(n);
-  for (int v = 0; v < h_; ++v)
-    for (int u = 0; u < w_; ++u) poi_[static_cast<size_t>(v * w_ + u)] = poi.at<uint8_t>(v, u) ? 1 : 0;
-  for (const auto& l : length) CV_CheckEQ(l.size(), n, "one length per node");
-  len_.resize(n);
-  for (size_t dir = 0; dir < 4; ++dir)
-    for (int v = 0; v < h_; ++v)
-      for (int u = 0; u < w_; ++u) {
-        const auto p = static_cast<size_t>(v * w_ + u);
-        const bool inside = u + kDu[dir] >= 0 && u + kDu[dir] < w_ && v + kDv[dir] < h_;
-        len_[p][dir] = inside ? length[dir][p] : -1.0f;
-      }
-}
-
 namespace {
+
+// One row's edges in direction `dir`, from pixel i (mask m0, disparity d0) to its
+// neighbour (m1, d1): joined (length 0 until measured) when both are POI pixels whose
+// disparities differ by at most `cut`, else absent (-1). Returns the cut ones. As
+// selects so that the loop vectorises (simd.hpp).
+STIPPLE_AVX2_CLONE size_t join_row(size_t n, size_t dir, float cut, const uint8_t* __restrict m0,
+                                   const uint8_t* __restrict m1, const float* __restrict d0, const float* __restrict d1,
+                                   std::array<float, 4>* __restrict len) {
+  size_t cuts = 0;
+  for (size_t i = 0; i < n; ++i) {
+    const bool both = (m0[i] != 0) & (m1[i] != 0);
+    const bool near = std::abs(d0[i] - d1[i]) <= cut;
+    len[i][dir] = both & near ? 0.0f : -1.0f;
+    cuts += both & !near;
+  }
+  return cuts;
+}
 
 // The lengths of one row's edges in direction `dir` (du, dstep = dv * width): from p0[i]
 // to p1[i]; cut or absent edges (negative) stay so, a joined edge to a pixel that left
@@ -77,6 +46,54 @@ STIPPLE_AVX2_CLONE void measure_row(size_t n, size_t dir, int du, int dstep, con
 }
 
 }  // namespace
+
+PoiGraph::PoiGraph(const cv::Mat& poi, const cv::Mat& disparity, const PoiGraphOptions& o)
+    : w_(poi.cols), h_(poi.rows), options_(o) {
+  CV_CheckTypeEQ(poi.type(), CV_8UC1, "POI mask");
+  CV_CheckTypeEQ(disparity.type(), CV_32FC1, "disparity px");
+  CV_Assert(poi.size() == disparity.size());
+  const size_t n = static_cast<size_t>(w_) * static_cast<size_t>(h_);
+  poi_.resize(n);
+  for (int v = 0; v < h_; ++v) {
+    const auto* m = poi.ptr<uint8_t>(v);
+    for (int u = 0; u < w_; ++u) poi_[static_cast<size_t>(v * w_ + u)] = m[u] ? 1 : 0;
+  }
+  const auto cut = static_cast<float>(o.cut_disparity);
+  len_.resize(n);
+  for (size_t dir = 0; dir < 4; ++dir) {
+    const int du = kDu[dir], dv = kDv[dir];
+    for (int v = 0; v < h_; ++v) {
+      const auto row = static_cast<size_t>(v * w_);
+      // No forward edge leaves the image: the last row (down) and the first or last
+      // column (diagonals, right) have none.
+      const int u0 = std::max(0, -du), u1 = v + dv < h_ ? std::min(w_, w_ - du) : u0;
+      for (int u = 0; u < u0; ++u) len_[row + static_cast<size_t>(u)][dir] = -1.0f;
+      for (int u = std::max(u0, u1); u < w_; ++u) len_[row + static_cast<size_t>(u)][dir] = -1.0f;
+      if (u1 <= u0) continue;
+      cut_ +=
+          join_row(static_cast<size_t>(u1 - u0), dir, cut, poi.ptr<uint8_t>(v) + u0, poi.ptr<uint8_t>(v + dv) + u0 + du,
+                   disparity.ptr<float>(v) + u0, disparity.ptr<float>(v + dv) + u0 + du, len_.data() + row + u0);
+    }
+  }
+}
+
+PoiGraph::PoiGraph(const cv::Mat& poi, const std::array<std::vector<float>, 4>& length, const PoiGraphOptions& o)
+    : w_(poi.cols), h_(poi.rows), options_(o) {
+  CV_CheckTypeEQ(poi.type(), CV_8UC1, "POI mask");
+  const size_t n = static_cast<size_t>(w_) * static_cast<size_t>(h_);
+  poi_.resize(n);
+  for (int v = 0; v < h_; ++v)
+    for (int u = 0; u < w_; ++u) poi_[static_cast<size_t>(v * w_ + u)] = poi.at<uint8_t>(v, u) ? 1 : 0;
+  for (const auto& l : length) CV_CheckEQ(l.size(), n, "one length per node");
+  len_.resize(n);
+  for (size_t dir = 0; dir < 4; ++dir)
+    for (int v = 0; v < h_; ++v)
+      for (int u = 0; u < w_; ++u) {
+        const auto p = static_cast<size_t>(v * w_ + u);
+        const bool inside = u + kDu[dir] >= 0 && u + kDu[dir] < w_ && v + kDv[dir] < h_;
+        len_[p][dir] = inside ? length[dir][p] : -1.0f;
+      }
+}
 
 void PoiGraph::measure(const cv::Mat& points) {
   CV_CheckTypeEQ(points.type(), CV_32FC3, "points m");

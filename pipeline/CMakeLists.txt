@@ -23,7 +23,7 @@ target_link_libraries(stipple_pipeline
   PUBLIC stipple::types opencv_core
   PRIVATE opencv_imgproc opencv_calib3d opencv_ximgproc Eigen3::Eigen spdlog::spdlog Threads::Threads)
 stipple_set_warnings(stipple_pipeline)
-# The batched loops (TensorBatch's eigenvalues, the normals' plane fits, edge lengths) vectorise only if sqrt need not set
+# The batched loops (TensorBatch's eigenvalues, the normals' plane fits, edge lengths, points) vectorise only if sqrt need not set
 # errno and a division may be evaluated before the select that discards it. Neither
 # changes a result: nothing here reads errno or floating-point exception flags.
-set_source_files_properties(classify.cpp normals.cpp poi_graph.cpp PROPERTIES COMPILE_OPTIONS "-fno-math-errno;-fno-trapping-math")
+set_source_files_properties(classify.cpp normals.cpp poi_graph.cpp triangulate.cpp PROPERTIES COMPILE_OPTIONS "-fno-math-errno;-fno-trapping-math")

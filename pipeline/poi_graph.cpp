@@ -1,6 +1,7 @@
 #include "pipeline/poi_graph.hpp"
 
 #include <cmath>
+#include <limits>
 #include <opencv2/core.hpp>
 
 #include "pipeline/simd.hpp"
@@ -42,6 +43,16 @@ STIPPLE_AVX2_CLONE void measure_row(size_t n, size_t dir, int du, int dstep, con
     const bool both = (poi[i] != 0) & (poi[static_cast<ptrdiff_t>(i) + step] != 0);
     const float measured = both ? std::sqrt(dd) : -1.0f;
     len[i][dir] = l < 0 ? l : measured;
+  }
+}
+
+// A row's pixels whose point is not finite leave the POI (vectorised, simd.hpp).
+STIPPLE_AVX2_CLONE void keep_finite(size_t n, const float* __restrict p, uint8_t* __restrict poi) {
+  constexpr float kMax = std::numeric_limits<float>::max();
+  for (size_t i = 0; i < n; ++i) {
+    const bool finite =
+        (std::abs(p[3 * i]) <= kMax) & (std::abs(p[3 * i + 1]) <= kMax) & (std::abs(p[3 * i + 2]) <= kMax);
+    poi[i] = finite ? poi[i] : uint8_t{0};
   }
 }
 
@@ -100,11 +111,7 @@ void PoiGraph::measure(const cv::Mat& points) {
   CV_CheckEQ(points.cols, w_, "");
   CV_CheckEQ(points.rows, h_, "");
   for (int v = 0; v < h_; ++v)
-    for (int u = 0; u < w_; ++u) {
-      const cv::Vec3f p = points.at<cv::Vec3f>(v, u);
-      if (poi_[static_cast<size_t>(v * w_ + u)] && !(std::isfinite(p[0]) && std::isfinite(p[1]) && std::isfinite(p[2])))
-        poi_[static_cast<size_t>(v * w_ + u)] = 0;
-    }
+    keep_finite(static_cast<size_t>(w_), points.ptr<float>(v), poi_.data() + static_cast<size_t>(v * w_));
   for (size_t dir = 0; dir < 4; ++dir) {
     const int du = kDu[dir], dv = kDv[dir];
     for (int v = 0; v + dv < h_; ++v) {

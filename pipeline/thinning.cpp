@@ -46,14 +46,14 @@ cv::Mat zhang_suen_thinning(const cv::Mat& mask) {
     return b[off[0]] | b[off[1]] << 1 | b[off[2]] << 2 | b[off[3]] << 3 | b[off[4]] << 4 | b[off[5]] << 5 |
            b[off[6]] << 6 | b[off[7]] << 7;
   };
-  auto interior = [&](int p) {
-    const int u = p % w, v = p / w;
-    return u >= 1 && v >= 1 && u + 1 < w && v + 1 < h;
-  };
   // Candidates: interior foreground pixels with a background neighbour (only those can
   // be removed: removal needs at most six foreground neighbours).
   std::vector<int> candidates, removed, next;
+  // Queued, or on the image's border (never a candidate: marked queued from the start,
+  // which saves a division per neighbour below).
   std::vector<uint8_t> queued(static_cast<size_t>(w) * h, 0);
+  for (int u = 0; u < w; ++u) queued[static_cast<size_t>(u)] = queued[static_cast<size_t>((h - 1) * w + u)] = 1;
+  for (int v = 0; v < h; ++v) queued[static_cast<size_t>(v * w)] = queued[static_cast<size_t>(v * w + w - 1)] = 1;
   for (int v = 1; v + 1 < h; ++v)
     for (int u = 1; u + 1 < w; ++u) {
       const int p = v * w + u;
@@ -62,28 +62,36 @@ cv::Mat zhang_suen_thinning(const cv::Mat& mask) {
         queued[static_cast<size_t>(p)] = 1;
       }
     }
+  // The candidate loops are branchless (write, then advance by the condition): which
+  // pixels go is data, and mispredicted branches were most of the time.
   size_t removed_in_pair = 0;
   for (int iter = 0;; iter ^= 1) {
-    removed.clear();
     const auto& table = kRemovable[static_cast<size_t>(iter)];
-    for (const int p : candidates)
-      if (table[static_cast<size_t>(code_of(p))]) removed.push_back(p);
+    removed.resize(candidates.size());
+    size_t k = 0;
+    for (const int p : candidates) {
+      removed[k] = p;
+      k += table[static_cast<size_t>(code_of(p))];
+    }
+    removed.resize(k);
     for (const int p : removed) px[p] = 0;
     // Next candidates: those that stay, and the foreground neighbours of what went.
-    next.clear();
-    for (const int p : candidates)
-      if (px[p])
-        next.push_back(p);
-      else
-        queued[static_cast<size_t>(p)] = 0;
+    next.resize(candidates.size() + 8 * removed.size());
+    k = 0;
+    for (const int p : candidates) {
+      next[k] = p;
+      k += px[p];
+      queued[static_cast<size_t>(p)] = px[p];  // 1 while queued; it was
+    }
     for (const int p : removed)
       for (const int o : off) {
-        const int q = p + o;
-        if (px[q] && !queued[static_cast<size_t>(q)] && interior(q)) {
-          queued[static_cast<size_t>(q)] = 1;
-          next.push_back(q);
-        }
+        const auto q = static_cast<size_t>(p + o);
+        const uint8_t add = px[q] & (queued[q] ^ 1);
+        queued[q] |= add;
+        next[k] = static_cast<int>(q);
+        k += add;
       }
+    next.resize(k);
     candidates.swap(next);
     // Like OpenCV: stop after a pair of sub-iterations that removed nothing.
     removed_in_pair += removed.size();

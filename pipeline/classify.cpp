@@ -1,5 +1,7 @@
 #include "pipeline/classify.hpp"
 
+#include <array>
+#include <bit>
 #include <memory>
 #include <opencv2/core.hpp>
 #include <optional>
@@ -18,6 +20,29 @@ constexpr int kCv[8] = {0, -1, -1, -1, 0, 1, 1, 1};
 
 bool on(const cv::Mat& s, int u, int v) {
   return u >= 0 && v >= 0 && u < s.cols && v < s.rows && s.at<uint8_t>(v, u);
+}
+
+// The 8-neighbourhood of (u, v) as bits in circular order (bit i: neighbour i is on).
+// Branchless inside the image: which neighbours are on is data.
+unsigned neighbour_bits(const cv::Mat& s, int u, int v) {
+  if (u > 0 && v > 0 && u + 1 < s.cols && v + 1 < s.rows) {
+    const uint8_t* c = s.ptr<uint8_t>(v) + u;
+    const auto step = static_cast<ptrdiff_t>(s.step[0]);
+    return unsigned{c[1] != 0} | unsigned{c[1 - step] != 0} << 1 | unsigned{c[-step] != 0} << 2 |
+           unsigned{c[-1 - step] != 0} << 3 | unsigned{c[-1] != 0} << 4 | unsigned{c[step - 1] != 0} << 5 |
+           unsigned{c[step] != 0} << 6 | unsigned{c[step + 1] != 0} << 7;
+  }
+  unsigned bits = 0;
+  for (int i = 0; i < 8; ++i) bits |= unsigned{on(s, u + kCu[i], v + kCv[i])} << i;
+  return bits;
+}
+
+// Crossing numbers of all 256 neighbourhoods: 0 -> 1 transitions in circular order.
+std::array<uint8_t, 256> crossing_table() {
+  std::array<uint8_t, 256> t{};
+  for (unsigned bits = 0; bits < 256; ++bits)
+    for (unsigned i = 0; i < 8; ++i) t[bits] += !(bits >> i & 1) && (bits >> ((i + 1) % 8) & 1);
+  return t;
 }
 
 // Calls f(u, v, t) for every POI pixel with T = sum N N^T over its cut-aware window
@@ -70,8 +95,6 @@ std::optional<cv::Point> branch_meeting_point(const cv::Mat& skel, const std::ve
   const cv::Point start = cluster.front();
   if (max_move <= 0) return start;
   const int w = skel.cols, h = skel.rows;
-  CV_Assert(skel.isContinuous());
-  const uint8_t* sk = skel.ptr<uint8_t>(0);
   // Breadth-first from the cluster along the skeleton, labelling pixels by branch.
   ++walk.now;
   std::vector<cv::Point> queue(cluster.begin(), cluster.end());
@@ -86,11 +109,10 @@ std::optional<cv::Point> branch_meeting_point(const cv::Mat& skel, const std::ve
     const auto kp = static_cast<size_t>(p.y * w + p.x);
     const int dp = walk.dist[kp];
     if (dp >= kBranchFar) continue;
-    for (int i = 0; i < 8; ++i) {
+    for (unsigned bits = neighbour_bits(skel, p.x, p.y); bits; bits &= bits - 1) {
+      const int i = std::countr_zero(bits);  // in circular order, as the queue's order depends on it
       const cv::Point q(p.x + kCu[i], p.y + kCv[i]);
-      if (q.x < 0 || q.y < 0 || q.x >= w || q.y >= h) continue;
       const auto kq = static_cast<size_t>(q.y * w + q.x);
-      if (!sk[kq]) continue;
       if (walk.stamp[kq] == walk.now) continue;
       walk.stamp[kq] = walk.now;
       walk.dist[kq] = dp + 1;
@@ -224,13 +246,8 @@ cv::Vec3d tensor_eigenvalues(double xx, double xy, double xz, double yy, double 
 }
 
 int branches(const cv::Mat& s, int u, int v) {
-  int transitions = 0;
-  for (int i = 0; i < 8; ++i) {
-    const bool a = on(s, u + kCu[i], v + kCv[i]);
-    const bool b = on(s, u + kCu[(i + 1) % 8], v + kCv[(i + 1) % 8]);
-    transitions += !a && b;
-  }
-  return transitions;
+  static const std::array<uint8_t, 256> kCrossings = crossing_table();
+  return kCrossings[neighbour_bits(s, u, v)];
 }
 
 void prune_spurs(cv::Mat& s, int length) {

@@ -71,9 +71,9 @@ PoiGraph::PoiGraph(const cv::Mat& poi, const cv::Mat& disparity, const PoiGraphO
   }
   const auto cut = static_cast<float>(o.cut_disparity);
   len_.resize(n);
-  for (size_t dir = 0; dir < 4; ++dir) {
-    const int du = kDu[dir], dv = kDv[dir];
-    for (int v = 0; v < h_; ++v) {
+  for (int v = 0; v < h_; ++v)  // row by row, all directions: one pass through memory
+    for (size_t dir = 0; dir < 4; ++dir) {
+      const int du = kDu[dir], dv = kDv[dir];
       const auto row = static_cast<size_t>(v * w_);
       // No forward edge leaves the image: the last row (down) and the first or last
       // column (diagonals, right) have none.
@@ -85,7 +85,6 @@ PoiGraph::PoiGraph(const cv::Mat& poi, const cv::Mat& disparity, const PoiGraphO
           join_row(static_cast<size_t>(u1 - u0), dir, cut, poi.ptr<uint8_t>(v) + u0, poi.ptr<uint8_t>(v + dv) + u0 + du,
                    disparity.ptr<float>(v) + u0, disparity.ptr<float>(v + dv) + u0 + du, len_.data() + row + u0);
     }
-  }
 }
 
 PoiGraph::PoiGraph(const cv::Mat& poi, const std::array<std::vector<float>, 4>& length, const PoiGraphOptions& o)
@@ -112,15 +111,15 @@ void PoiGraph::measure(const cv::Mat& points) {
   CV_CheckEQ(points.rows, h_, "");
   for (int v = 0; v < h_; ++v)
     keep_finite(static_cast<size_t>(w_), points.ptr<float>(v), poi_.data() + static_cast<size_t>(v * w_));
-  for (size_t dir = 0; dir < 4; ++dir) {
-    const int du = kDu[dir], dv = kDv[dir];
-    for (int v = 0; v + dv < h_; ++v) {
+  for (int v = 0; v < h_; ++v)  // row by row, all directions: one pass through memory
+    for (size_t dir = 0; dir < 4; ++dir) {
+      const int du = kDu[dir], dv = kDv[dir];
+      if (v + dv >= h_) continue;
       const int u0 = std::max(0, -du), u1 = std::min(w_, w_ - du);
       const auto row = static_cast<size_t>(v * w_);
       measure_row(static_cast<size_t>(u1 - u0), dir, du, w_ * dv, points.ptr<float>(v) + 3 * u0,
                   points.ptr<float>(v + dv) + 3 * (u0 + du), poi_.data() + row + u0, len_.data() + row + u0);
     }
-  }
 }
 
 double PoiGraph::median_horizontal_edge() const {

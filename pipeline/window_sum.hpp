@@ -68,18 +68,23 @@ void for_each_window_sum(const PoiGraph& g, int n, RowValues&& row_values, Emit&
   const int w = g.width(), h = g.height();
   const auto wk = static_cast<size_t>(w) * K;
   // Rows of its column run each pixel reaches below itself (at most n), bottom up.
+  // Branchless (selects): which edges are cut is data.
   std::vector<uint16_t> below(static_cast<size_t>(w) * static_cast<size_t>(h));
-  for (int v = h - 1; v >= 0; --v)
+  for (int u = 0; u < w; ++u) below[static_cast<size_t>((h - 1) * w + u)] = 0;
+  for (int v = h - 2; v >= 0; --v)
     for (int u = 0; u < w; ++u) {
       const int p = v * w + u;
-      below[static_cast<size_t>(p)] =
-          v + 1 < h && g.joined(p, 2) ? static_cast<uint16_t>(std::min(n, below[static_cast<size_t>(p + w)] + 1)) : 0;
+      const int reach = std::min(n, below[static_cast<size_t>(p + w)] + 1);
+      below[static_cast<size_t>(p)] = static_cast<uint16_t>(g.joined(p, 2) ? reach : 0);
     }
   std::vector<int> above(static_cast<size_t>(w), 0);  // the same upwards, for the current row
   const int slots = 2 * n + 2;
   std::vector<double> prefix(static_cast<size_t>(slots) * wk), x(wk);
   const auto row = [&](int r) { return prefix.data() + static_cast<size_t>(r % slots) * wk; };
   std::fill(row(0), row(0) + wk, 0.0);
+  // The ring rows row v's windows use, by offset from v - n: looked up once a row
+  // instead of a modulo per pixel.
+  std::vector<const double*> near(static_cast<size_t>(slots));
   int computed = 0;  // prefix rows 0..computed are in the ring
   for (int v = 0; v < h; ++v) {
     for (; computed < std::min(h, v + n + 1); ++computed) {
@@ -88,13 +93,15 @@ void for_each_window_sum(const PoiGraph& g, int n, RowValues&& row_values, Emit&
       double* b = row(computed + 1);
       for (size_t i = 0; i < wk; ++i) b[i] = a[i] + x[i];
     }
+    for (int k = 0; k < slots; ++k) near[static_cast<size_t>(k)] = row(std::max(0, v - n + k));
     for (int u = 0; u < w; ++u) {
       const int p = v * w + u;
       int& up = above[static_cast<size_t>(u)];
       up = v > 0 && g.joined(p - w, 2) ? std::min(n, up + 1) : 0;
       if (!g.in_poi(p)) continue;
       const auto off = static_cast<size_t>(u) * K;
-      emit(u, v, row(v - up) + off, row(v + below[static_cast<size_t>(p)] + 1) + off);
+      emit(u, v, near[static_cast<size_t>(n - up)] + off,
+           near[static_cast<size_t>(n + below[static_cast<size_t>(p)] + 1)] + off);
     }
   }
 }

@@ -21,7 +21,7 @@ STIPPLE_AVX2_CLONE size_t join_row(size_t n, size_t dir, float cut, const uint8_
   for (size_t i = 0; i < n; ++i) {
     const bool both = (m0[i] != 0) & (m1[i] != 0);
     const bool near = std::abs(d0[i] - d1[i]) <= cut;
-    len[i][dir] = both & near ? 0.0f : -1.0f;
+    len[i][dir] = (both & near) ? 0.0f : -1.0f;
     cuts += both & !near;
   }
   return cuts;
@@ -50,8 +50,8 @@ STIPPLE_AVX2_CLONE void measure_row(size_t n, size_t dir, int du, int dstep, con
 STIPPLE_AVX2_CLONE void keep_finite(size_t n, const float* __restrict p, uint8_t* __restrict poi) {
   constexpr float kMax = std::numeric_limits<float>::max();
   for (size_t i = 0; i < n; ++i) {
-    const bool finite =
-        (std::abs(p[3 * i]) <= kMax) & (std::abs(p[3 * i + 1]) <= kMax) & (std::abs(p[3 * i + 2]) <= kMax);
+    const int finite =
+        int{std::abs(p[3 * i]) <= kMax} & int{std::abs(p[3 * i + 1]) <= kMax} & int{std::abs(p[3 * i + 2]) <= kMax};
     poi[i] = finite ? poi[i] : uint8_t{0};
   }
 }

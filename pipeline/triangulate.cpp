@@ -24,7 +24,7 @@ STIPPLE_AVX2_CLONE void triangulate_row(size_t n, int row, const double (&q)[4][
     const double in[4] = {static_cast<double>(static_cast<int>(u)), vv, static_cast<double>(d[u]), 1.0};
     double out[4];
     for (int i = 0; i < 4; ++i) out[i] = k[i][0] * in[0] + k[i][1] * in[1] + k[i][2] * in[2] + k[i][3] * in[3];
-    const bool ok = (m[u] != 0) & (out[3] > 0) & (std::abs(d[u]) <= std::numeric_limits<float>::max());
+    const int ok = int{m[u] != 0} & int{out[3] > 0} & int{std::abs(d[u]) <= std::numeric_limits<float>::max()};
     const float x = static_cast<float>(out[0] / out[3]), y = static_cast<float>(out[1] / out[3]),
                 z = static_cast<float>(out[2] / out[3]);
     p[3 * u] = ok ? x : nan;

@@ -81,7 +81,7 @@ cv::Mat zhang_suen_thinning(const cv::Mat& mask) {
     for (const int p : candidates) {
       next[k] = p;
       k += px[p];
-      queued[static_cast<size_t>(p)] = px[p];  // 1 while queued; it was
+      queued[static_cast<size_t>(p)] = px[p];  // a candidate that stays stays queued
     }
     for (const int p : removed)
       for (const int o : off) {

@@ -10,6 +10,8 @@
 #include <tuple>
 #include <unordered_map>
 
+#include "pipeline/min_heap.hpp"
+
 namespace stipple::pipeline {
 namespace {
 
@@ -34,7 +36,7 @@ class DartPass {
     std::fill(cells_.begin(), cells_.end(), Cell{kInf, -1});
     std::vector<int> samples;
     neighbours_.clear();
-    sf_.clear();
+    others_.clear();
     const float cap = s * f_max;
     for (size_t i = 0; i < darts.size(); ++i) {
       if (cancel && (i & 4095) == 0 && cancel->cancelled()) {
@@ -47,7 +49,7 @@ class DartPass {
       const int id = static_cast<int>(samples.size());
       samples.push_back(p);
       neighbours_.emplace_back();
-      sf_.push_back(sp);
+      others_.push_back({sp, -1, 0});
       if (g_.block_size() == 1)
         grow<true>(p, id, -sp, cap);
       else
@@ -59,12 +61,6 @@ class DartPass {
   std::vector<std::vector<Neighbour>>& neighbours() { return neighbours_; }
 
  private:
-  struct Item {
-    float key;
-    int node;
-    bool operator>(const Item& o) const { return key > o.key; }
-  };
-
   // Dijkstra from `source` with start value `start` (= -s f_source): lowers the field
   // where the new sample is the nearest (additively weighted), up to `cap`. Where its
   // front meets another sample's region it notes the pair: d(id, other) is at most
@@ -74,12 +70,10 @@ class DartPass {
     heap_.clear();
     contacts_.clear();
     cells_[static_cast<size_t>(source)] = {start, id};
-    heap_.push_back({start, source});
+    heap_.push(start, source);
     const float s_id = -start;
     while (!heap_.empty()) {
-      std::pop_heap(heap_.begin(), heap_.end(), std::greater<>{});
-      const Item it = heap_.back();
-      heap_.pop_back();
+      const MinHeap::Item it = heap_.pop();
       const auto node = static_cast<size_t>(it.node);
       if (it.key > cells_[node].field || cells_[node].owner != id) continue;
       auto relax = [&](int q, float l) {
@@ -88,16 +82,16 @@ class DartPass {
         const int other = c.owner;
         if (val < c.field && val < cap) {
           c = {val, id};
-          heap_.push_back({val, q});
-          std::push_heap(heap_.begin(), heap_.end(), std::greater<>{});
+          heap_.push(val, q);
         } else if (other >= 0 && other != id) {
-          const float d = (val + s_id) + (c.field + sf_[static_cast<size_t>(other)]);
-          auto k =
-              std::find_if(contacts_.begin(), contacts_.end(), [&](const Neighbour& n) { return n.sample == other; });
-          if (k == contacts_.end())
+          Other& o = others_[static_cast<size_t>(other)];
+          const float d = (val + s_id) + (c.field + o.sf);
+          if (o.met_by != id) {  // first contact with `other` in this search
+            o = {o.sf, id, static_cast<uint32_t>(contacts_.size())};
             contacts_.push_back({other, d});
-          else
-            k->d = std::min(k->d, d);
+          } else {
+            contacts_[o.contact].d = std::min(contacts_[o.contact].d, d);
+          }
         }
       };
       if constexpr (kFine)
@@ -105,18 +99,10 @@ class DartPass {
       else
         g_.for_each_block_neighbour(it.node, relax);
     }
-    for (const Neighbour& c : contacts_) add_pair(id, c.sample, c.d);
-  }
-
-  void add_pair(int a, int b, float d) {
-    for (int k = 0; k < 2; ++k) {
-      auto& list = neighbours_[static_cast<size_t>(k ? b : a)];
-      const int other = k ? a : b;
-      auto it = std::find_if(list.begin(), list.end(), [&](const Neighbour& n) { return n.sample == other; });
-      if (it == list.end())
-        list.push_back({other, d});
-      else
-        it->d = std::min(it->d, d);
+    // Each pair is met only here, in the later sample's search, once per contact.
+    for (const Neighbour& c : contacts_) {
+      neighbours_[static_cast<size_t>(id)].push_back(c);
+      neighbours_[static_cast<size_t>(c.sample)].push_back({id, c.d});
     }
   }
 
@@ -127,9 +113,14 @@ class DartPass {
     int owner;
   };
   std::vector<Cell> cells_;
-  std::vector<Item> heap_;
+  MinHeap heap_;
   std::vector<Neighbour> contacts_;
-  std::vector<float> sf_;  // per sample: s f
+  struct Other {
+    float sf;          // s f of the sample
+    int met_by;        // the last search that met it
+    uint32_t contact;  // and where in contacts_
+  };
+  std::vector<Other> others_;  // per sample
   std::vector<std::vector<Neighbour>> neighbours_;
 };
 
@@ -298,20 +289,18 @@ std::vector<char> fine_conflicts(const Surface& surface, const SamplingGraph& g,
     h = static_cast<int>(i);
   }
   GeodesicSearch search(surface.graph);
+  std::vector<int> seen(slots, -1);  // per slot: the last sample that visited it
   for (size_t i = 0; i < m; ++i) {
     if (out[i]) continue;
     const cv::Vec3f a = point[i];
     const float fa = f[static_cast<size_t>(samples[i])];
-    // The 27 cells around, each slot once.
-    std::array<size_t, 27> near{};
-    size_t k = 0;
-    for (int dx = -1; dx <= 1; ++dx)
-      for (int dy = -1; dy <= 1; ++dy)
-        for (int dz = -1; dz <= 1; ++dz) near[k++] = slot(cell_of[i], dx, dy, dz);
-    std::sort(near.begin(), near.end());
-    for (size_t c = 0; c < near.size(); ++c) {
-      if (c > 0 && near[c] == near[c - 1]) continue;
-      for (int jj = head[near[c]]; jj >= 0; jj = next[static_cast<size_t>(jj)]) {
+    // The 27 cells around, each slot once (cells can share one). The order does not
+    // matter: a check of (i, j) only ever marks j.
+    for (int c = 0; c < 27; ++c) {
+      const size_t sl = slot(cell_of[i], c / 9 - 1, c / 3 % 3 - 1, c % 3 - 1);
+      if (seen[sl] == static_cast<int>(i)) continue;
+      seen[sl] = static_cast<int>(i);
+      for (int jj = head[sl]; jj >= 0; jj = next[static_cast<size_t>(jj)]) {
         const auto j = static_cast<size_t>(jj);
         if (j <= i || out[j]) continue;
         const float limit = s * (fa + f[static_cast<size_t>(samples[j])]);

@@ -46,6 +46,13 @@ STIPPLE_AVX2_CLONE void measure_row(size_t n, size_t dir, int du, int dstep, con
   }
 }
 
+// Bit dir of links[i]: whether len[i][dir] is an edge (vectorised, simd.hpp).
+STIPPLE_AVX2_CLONE void link_bits(size_t n, const std::array<float, 4>* __restrict len, uint8_t* __restrict links) {
+  for (size_t i = 0; i < n; ++i)
+    links[i] = static_cast<uint8_t>(int{len[i][0] >= 0} | int{len[i][1] >= 0} << 1 | int{len[i][2] >= 0} << 2 |
+                                    int{len[i][3] >= 0} << 3);
+}
+
 // A row's pixels whose point is not finite leave the POI (vectorised, simd.hpp).
 STIPPLE_AVX2_CLONE void keep_finite(size_t n, const float* __restrict p, uint8_t* __restrict poi) {
   constexpr float kMax = std::numeric_limits<float>::max();
@@ -71,10 +78,11 @@ PoiGraph::PoiGraph(const cv::Mat& poi, const cv::Mat& disparity, const PoiGraphO
   }
   const auto cut = static_cast<float>(o.cut_disparity);
   len_.resize(n);
-  for (int v = 0; v < h_; ++v)  // row by row, all directions: one pass through memory
+  links_.resize(n);
+  for (int v = 0; v < h_; ++v) {  // row by row, all directions: one pass through memory
+    const auto row = static_cast<size_t>(v * w_);
     for (size_t dir = 0; dir < 4; ++dir) {
       const int du = kDu[dir], dv = kDv[dir];
-      const auto row = static_cast<size_t>(v * w_);
       // No forward edge leaves the image: the last row (down) and the first or last
       // column (diagonals, right) have none.
       const int u0 = std::max(0, -du), u1 = v + dv < h_ ? std::min(w_, w_ - du) : u0;
@@ -85,6 +93,8 @@ PoiGraph::PoiGraph(const cv::Mat& poi, const cv::Mat& disparity, const PoiGraphO
           join_row(static_cast<size_t>(u1 - u0), dir, cut, poi.ptr<uint8_t>(v) + u0, poi.ptr<uint8_t>(v + dv) + u0 + du,
                    disparity.ptr<float>(v) + u0, disparity.ptr<float>(v + dv) + u0 + du, len_.data() + row + u0);
     }
+    link_bits(static_cast<size_t>(w_), len_.data() + row, links_.data() + row);  // while the row is in cache
+  }
 }
 
 PoiGraph::PoiGraph(const cv::Mat& poi, const std::array<std::vector<float>, 4>& length, const PoiGraphOptions& o)
@@ -103,6 +113,8 @@ PoiGraph::PoiGraph(const cv::Mat& poi, const std::array<std::vector<float>, 4>& 
         const bool inside = u + kDu[dir] >= 0 && u + kDu[dir] < w_ && v + kDv[dir] < h_;
         len_[p][dir] = inside ? length[dir][p] : -1.0f;
       }
+  links_.resize(n);
+  link_bits(n, len_.data(), links_.data());
 }
 
 void PoiGraph::measure(const cv::Mat& points) {
@@ -111,15 +123,17 @@ void PoiGraph::measure(const cv::Mat& points) {
   CV_CheckEQ(points.rows, h_, "");
   for (int v = 0; v < h_; ++v)
     keep_finite(static_cast<size_t>(w_), points.ptr<float>(v), poi_.data() + static_cast<size_t>(v * w_));
-  for (int v = 0; v < h_; ++v)  // row by row, all directions: one pass through memory
+  for (int v = 0; v < h_; ++v) {  // row by row, all directions: one pass through memory
+    const auto row = static_cast<size_t>(v * w_);
     for (size_t dir = 0; dir < 4; ++dir) {
       const int du = kDu[dir], dv = kDv[dir];
       if (v + dv >= h_) continue;
       const int u0 = std::max(0, -du), u1 = std::min(w_, w_ - du);
-      const auto row = static_cast<size_t>(v * w_);
       measure_row(static_cast<size_t>(u1 - u0), dir, du, w_ * dv, points.ptr<float>(v) + 3 * u0,
                   points.ptr<float>(v + dv) + 3 * (u0 + du), poi_.data() + row + u0, len_.data() + row + u0);
     }
+    link_bits(static_cast<size_t>(w_), len_.data() + row, links_.data() + row);
+  }
 }
 
 double PoiGraph::median_horizontal_edge() const {

@@ -42,7 +42,7 @@ class PoiGraph {
   // Length (m) of the forward edge `dir` from p, or a negative value if absent or cut.
   float forward(int p, int dir) const { return len_[static_cast<size_t>(p)][static_cast<size_t>(dir)]; }
   // True when pixels p and its forward neighbour in `dir` are joined (no cut).
-  bool joined(int p, int dir) const { return forward(p, dir) >= 0; }
+  bool joined(int p, int dir) const { return (links_[static_cast<size_t>(p)] >> dir) & 1u; }
 
   // Calls f(q, length) for every neighbour q joined to p.
   template <class F>
@@ -70,6 +70,9 @@ class PoiGraph {
   int w_ = 0, h_ = 0;
   std::vector<uint8_t> poi_;
   std::vector<std::array<float, 4>> len_;  // per pixel, by forward direction
+  // Per pixel, bit dir: len_[p][dir] >= 0. The window sums and the sampling graph
+  // scan joins over the whole image: a byte a pixel instead of 16.
+  std::vector<uint8_t> links_;
   size_t cut_ = 0;
   PoiGraphOptions options_;
 };

@@ -1,31 +1,36 @@
 #include "pipeline/sampling_graph.hpp"
 
+#include <algorithm>
 #include <array>
 #include <cmath>
+#include <memory>
 #include <opencv2/core.hpp>
 
 namespace stipple::pipeline {
 namespace {
 
 struct Slot {
-  int node = -1;
-  float len = 0;
+  int node;
+  float len;
 };
 
-// Keeps the shortest edge to `to` in a small list.
-template <size_t N>
-void keep(std::array<Slot, N>& list, int to, float len) {
-  for (Slot& s : list) {
-    if (s.node == to) {
-      s.len = std::min(s.len, len);
-      return;
-    }
-    if (s.node < 0) {
-      s = {to, len};
-      return;
-    }
+// A node's edges while they are collected (at most eight).
+struct Slots {
+  std::array<Slot, 8> slot;
+  int n;
+  void add(int to, float len) { slot[static_cast<size_t>(n++)] = {to, len}; }
+  // Keeps the shortest edge to `to`.
+  void keep(int to, float len) {
+    for (int i = 0; i < n; ++i)
+      if (slot[static_cast<size_t>(i)].node == to) {
+        slot[static_cast<size_t>(i)].len = std::min(slot[static_cast<size_t>(i)].len, len);
+        return;
+      }
+    if (n < 8) add(to, len);
   }
-}
+  const Slot* begin() const { return slot.data(); }
+  const Slot* end() const { return slot.data() + n; }
+};
 
 float distance(const cv::Vec3f& a, const cv::Vec3f& b) {
   const cv::Vec3f d = a - b;
@@ -42,60 +47,67 @@ SamplingGraph::SamplingGraph(const Surface& s, int k) : k_(std::max(1, k)), fine
   node_of_.assign(cells, -1);
   const bool classified = !s.classes.empty();
   const int bw = k_ > 1 ? W / k_ : 0, bh = k_ > 1 ? H / k_ : 0;
+  // A block's pixels (local index l = dv * k + du) ranked by distance from its centre,
+  // the first in raster order on ties: the representative is the pixel of the highest
+  // class, the best ranked among those. As one key: class * k^2 + (k^2 - 1 - rank).
+  const int kk = k_ * k_;
+  std::vector<int> rank(static_cast<size_t>(kk));
+  {
+    std::vector<int> by_distance(rank.size());
+    for (int l = 0; l < kk; ++l) by_distance[static_cast<size_t>(l)] = l;
+    const auto d2 = [&](int l) {
+      const double c = (k_ - 1) / 2.0, du = l % k_ - c, dv = l / k_ - c;
+      return du * du + dv * dv;
+    };
+    std::stable_sort(by_distance.begin(), by_distance.end(), [&](int a, int b) { return d2(a) < d2(b); });
+    for (int r = 0; r < kk; ++r) rank[static_cast<size_t>(by_distance[static_cast<size_t>(r)])] = r;
+  }
   // Simple blocks first, in raster order; block_node[by * bw + bx] is the node or -1.
   std::vector<int> block_node(static_cast<size_t>(bw) * bh, -1);
-  std::vector<int> local(static_cast<size_t>(k_) * k_), parent(local.size());  // union-find of a block's pixels
-  std::vector<int> members;
+  std::vector<int> local(static_cast<size_t>(kk)), parent(local.size());  // union-find of a block's pixels
+  std::vector<int> members(static_cast<size_t>(kk));
   std::vector<uint16_t> count;  // per simple block node: its POI pixels (up to 16 x 16)
   for (int by = 0; by < bh; ++by)
     for (int bx = 0; bx < bw; ++bx) {
       const int u0 = bx * k_, v0 = by * k_;
       // One scan: the POI pixels (local index, or -1), whether the block is whole
-      // (every pixel, every inner right and down edge), and the representative: the
-      // highest class (corner 2 > sharp 1 > smooth 0), then the nearest to the centre.
-      members.clear();
+      // (every pixel, every inner right and down edge), and the representative.
+      int m = 0, rep = -1, best = -1;
       bool whole = true;
-      int rep = -1, rank = -1;
-      double best = 0;
-      const double cx = u0 + (k_ - 1) / 2.0, cy = v0 + (k_ - 1) / 2.0;
-      for (int v = v0; v < v0 + k_; ++v) {
+      for (int dv = 0, l = 0; dv < k_; ++dv) {
+        const int v = v0 + dv;
         const uint8_t* cls = classified ? s.classes.ptr<uint8_t>(v) : nullptr;
-        for (int u = u0; u < u0 + k_; ++u) {
-          const int p = v * W + u;
-          int& l = local[static_cast<size_t>((v - v0) * k_ + (u - u0))];
+        for (int du = 0; du < k_; ++du, ++l) {
+          const int u = u0 + du, p = v * W + u;
           if (!g.in_poi(p)) {
-            l = -1;
+            local[static_cast<size_t>(l)] = -1;
             whole = false;
             continue;
           }
-          l = static_cast<int>(members.size());
-          members.push_back(p);
-          whole = whole && (u + 1 == u0 + k_ || g.joined(p, 0)) && (v + 1 == v0 + k_ || g.joined(p, 2));
-          const int r = cls ? cls[u] : 0;
-          const double d2 = (u - cx) * (u - cx) + (v - cy) * (v - cy);
-          if (r > rank || (r == rank && d2 < best)) {
-            rep = p;
-            rank = r;
-            best = d2;
-          }
+          local[static_cast<size_t>(l)] = m;
+          members[static_cast<size_t>(m++)] = p;
+          whole = whole && (du + 1 == k_ || g.joined(p, 0)) && (dv + 1 == k_ || g.joined(p, 2));
+          const int key = (cls ? cls[u] : 0) * kk + (kk - 1 - rank[static_cast<size_t>(l)]);
+          if (key > best) best = key, rep = p;
         }
       }
-      if (members.empty()) continue;
+      if (m == 0) continue;
       // Simple: the POI pixels joined to each other inside the block. A block with
       // holes or inner cuts is checked with a union-find over its pixels.
       if (!whole) {
-        auto root = [&](int m) {
-          while (parent[static_cast<size_t>(m)] != m) m = parent[static_cast<size_t>(m)];
-          return m;
+        auto root = [&](int i) {
+          while (parent[static_cast<size_t>(i)] != i) i = parent[static_cast<size_t>(i)];
+          return i;
         };
-        for (size_t m = 0; m < members.size(); ++m) parent[m] = static_cast<int>(m);
-        size_t groups = members.size();
-        for (size_t m = 0; m < members.size(); ++m) {
-          const int lu = members[m] % W - u0, lv = members[m] / W - v0;
+        for (int i = 0; i < m; ++i) parent[static_cast<size_t>(i)] = i;
+        int groups = m;
+        for (int i = 0; i < m; ++i) {
+          const int pi = members[static_cast<size_t>(i)];
+          const int lu = pi % W - u0, lv = pi / W - v0;
           for (size_t dir = 0; dir < 4; ++dir) {
             const int nu = lu + PoiGraph::kDu[dir], nv = lv + PoiGraph::kDv[dir];
-            if (nu < 0 || nu >= k_ || nv >= k_ || !g.joined(members[m], static_cast<int>(dir))) continue;
-            const int a = root(static_cast<int>(m)), b = root(local[static_cast<size_t>(nv * k_ + nu)]);
+            if (nu < 0 || nu >= k_ || nv >= k_ || !g.joined(pi, static_cast<int>(dir))) continue;
+            const int a = root(i), b = root(local[static_cast<size_t>(nv * k_ + nu)]);
             if (a != b) parent[static_cast<size_t>(a)] = b, --groups;
           }
         }
@@ -104,8 +116,8 @@ SamplingGraph::SamplingGraph(const Surface& s, int k) : k_(std::max(1, k)), fine
       const int node = static_cast<int>(pixel_.size());
       block_node[static_cast<size_t>(by * bw + bx)] = node;
       pixel_.push_back(rep);
-      count.push_back(static_cast<uint16_t>(members.size()));
-      for (int p : members) node_of_[static_cast<size_t>(p)] = node;
+      count.push_back(static_cast<uint16_t>(m));
+      for (int i = 0; i < m; ++i) node_of_[static_cast<size_t>(members[static_cast<size_t>(i)])] = node;
     }
   simple_ = pixel_.size();
   for (int p = 0; p < W * H; ++p)
@@ -137,7 +149,9 @@ SamplingGraph::SamplingGraph(const Surface& s, int k) : k_(std::max(1, k)), fine
   // with a pixel node on one end lives in that pixel's list (at most eight
   // neighbours), its length the fine edge's plus the chord from the block's
   // representative to the pixel the edge enters it by.
-  std::vector<std::array<Slot, 8>> slots(n);
+  // Not value-initialised (2 MB a capture): only the counts are.
+  const auto slots = std::make_unique_for_overwrite<Slots[]>(n);
+  for (size_t a = 0; a < n; ++a) slots[a].n = 0;
   constexpr int kBu[4] = {1, -1, 0, 1}, kBv[4] = {0, 1, 1, 1};
   for (int by = 0; by < bh; ++by)
     for (int bx = 0; bx < bw; ++bx) {
@@ -170,8 +184,10 @@ SamplingGraph::SamplingGraph(const Surface& s, int k) : k_(std::max(1, k)), fine
             joined = d == 0 ? into((y0 + i) * W + x1, b) || into((y0 + i) * W + x1 + 1, a) : into(y1 * W + x0 + i, b);
         if (!joined) continue;
         const float l = distance(pts[pixel_[static_cast<size_t>(a)]], pts[pixel_[static_cast<size_t>(b)]]);
-        keep(slots[static_cast<size_t>(a)], b, l);
-        keep(slots[static_cast<size_t>(b)], a, l);
+        // Each pair of blocks is met once (forward directions only), and blocks'
+        // lists hold only blocks.
+        slots[static_cast<size_t>(a)].add(b, l);
+        slots[static_cast<size_t>(b)].add(a, l);
       }
     }
   for (size_t a = simple_; a < n; ++a) {
@@ -180,25 +196,22 @@ SamplingGraph::SamplingGraph(const Surface& s, int k) : k_(std::max(1, k)), fine
       const int b = node_of_[static_cast<size_t>(q)];
       if (b < 0 || b == static_cast<int>(a)) return;
       const int rb = pixel_[static_cast<size_t>(b)];
-      keep(slots[a], b, l + (rb == q ? 0.0f : distance(pts[rb], pts[q])));
+      slots[a].keep(b, l + (rb == q ? 0.0f : distance(pts[rb], pts[q])));
     });
   }
   // CSR. A block's pixel-node neighbours are those whose lists hold the block.
   std::vector<uint32_t> extra(n + 1, 0);
   for (size_t a = simple_; a < n; ++a)
     for (const Slot& sl : slots[a])
-      if (sl.node >= 0 && static_cast<size_t>(sl.node) < simple_) ++extra[static_cast<size_t>(sl.node)];
+      if (static_cast<size_t>(sl.node) < simple_) ++extra[static_cast<size_t>(sl.node)];
   offset_.assign(n + 1, 0);
   for (size_t a = 0; a < n; ++a) {
-    uint32_t deg = a < simple_ ? extra[a] : 0;
-    for (const Slot& sl : slots[a]) deg += sl.node >= 0;
-    offset_[a + 1] = offset_[a] + deg;
+    offset_[a + 1] = offset_[a] + (a < simple_ ? extra[a] : 0) + static_cast<uint32_t>(slots[a].n);
   }
   edges_.resize(offset_[n]);
   std::vector<uint32_t> fill(offset_.begin(), offset_.end() - 1);
   for (size_t a = 0; a < n; ++a)
     for (const Slot& sl : slots[a]) {
-      if (sl.node < 0) continue;
       const auto b = static_cast<size_t>(sl.node);
       edges_[fill[a]++] = {sl.node, sl.len};
       if (a >= simple_ && b < simple_) edges_[fill[b]++] = {static_cast<int>(a), sl.len};

@@ -26,6 +26,18 @@ struct Neighbour {
   float d;  // geodesic distance (m), through their common boundary
 };
 
+// Each sample's neighbours, in the order they were met (CSR).
+struct Neighbours {
+  std::vector<uint32_t> offset;
+  std::vector<Neighbour> list;
+  struct Range {
+    const Neighbour *b, *e;
+    const Neighbour* begin() const { return b; }
+    const Neighbour* end() const { return e; }
+  };
+  Range operator[](size_t a) const { return {list.data() + offset[a], list.data() + offset[a + 1]}; }
+};
+
 class DartPass {
  public:
   explicit DartPass(const SamplingGraph& g) : g_(g) { cells_.assign(g.size(), {kInf, -1}); }
@@ -35,7 +47,7 @@ class DartPass {
                        const CancelToken* cancel, bool& cancelled) {
     std::fill(cells_.begin(), cells_.end(), Cell{kInf, -1});
     std::vector<int> samples;
-    neighbours_.clear();
+    pairs_.clear();
     others_.clear();
     const float cap = s * f_max;
     for (size_t i = 0; i < darts.size(); ++i) {
@@ -48,7 +60,6 @@ class DartPass {
       if (cells_[static_cast<size_t>(p)].field < sp) continue;  // within s (f_p + f_q) of some q
       const int id = static_cast<int>(samples.size());
       samples.push_back(p);
-      neighbours_.emplace_back();
       others_.push_back({sp, -1, 0});
       if (g_.block_size() == 1)
         grow<true>(p, id, -sp, cap);
@@ -58,7 +69,20 @@ class DartPass {
     return samples;
   }
 
-  std::vector<std::vector<Neighbour>>& neighbours() { return neighbours_; }
+  // The pairs met, per sample in the order met.
+  Neighbours neighbours(size_t samples) const {
+    Neighbours nb;
+    nb.offset.assign(samples + 1, 0);
+    for (const Pair& p : pairs_) ++nb.offset[p.a + 1], ++nb.offset[p.b + 1];
+    for (size_t a = 0; a < samples; ++a) nb.offset[a + 1] += nb.offset[a];
+    nb.list.resize(nb.offset[samples]);
+    std::vector<uint32_t> fill(nb.offset.begin(), nb.offset.end() - 1);
+    for (const Pair& p : pairs_) {
+      nb.list[fill[p.a]++] = {static_cast<int>(p.b), p.d};
+      nb.list[fill[p.b]++] = {static_cast<int>(p.a), p.d};
+    }
+    return nb;
+  }
 
  private:
   // Dijkstra from `source` with start value `start` (= -s f_source): lowers the field
@@ -100,10 +124,8 @@ class DartPass {
         g_.for_each_block_neighbour(it.node, relax);
     }
     // Each pair is met only here, in the later sample's search, once per contact.
-    for (const Neighbour& c : contacts_) {
-      neighbours_[static_cast<size_t>(id)].push_back(c);
-      neighbours_[static_cast<size_t>(c.sample)].push_back({id, c.d});
-    }
+    for (const Neighbour& c : contacts_)
+      pairs_.push_back({static_cast<uint32_t>(id), static_cast<uint32_t>(c.sample), c.d});
   }
 
   const SamplingGraph& g_;
@@ -121,14 +143,17 @@ class DartPass {
     uint32_t contact;  // and where in contacts_
   };
   std::vector<Other> others_;  // per sample
-  std::vector<std::vector<Neighbour>> neighbours_;
+  struct Pair {
+    uint32_t a, b;  // a met b in a's search
+    float d;
+  };
+  std::vector<Pair> pairs_;  // in the order met
 };
 
 // Removes `count` samples, the most crowded first (weight: sum over neighbours of
 // (2 - d / (s (f_a + f_b)))^8 while d < 2 s (f_a + f_b)), smooth ones before features.
-std::vector<char> eliminate(const std::vector<int>& samples, std::vector<std::vector<Neighbour>>& nb,
-                            const std::vector<float>& f, const std::vector<uint8_t>& smooth, float s, size_t count,
-                            const std::vector<char>& gone) {
+std::vector<char> eliminate(const std::vector<int>& samples, const Neighbours& nb, const std::vector<float>& f,
+                            const std::vector<uint8_t>& smooth, float s, size_t count, const std::vector<char>& gone) {
   const size_t m = samples.size();
   std::vector<char> removed = gone;
   if (count == 0) return removed;
@@ -361,7 +386,7 @@ FastResult fast_sample(const Surface& surface, const SamplingGraph& g, const std
     return r;
   }
   const std::vector<char> removed =
-      eliminate(samples, pass.neighbours(), f, smooth, static_cast<float>(s), kept - want, conflict);
+      eliminate(samples, pass.neighbours(samples.size()), f, smooth, static_cast<float>(s), kept - want, conflict);
   for (size_t i = 0; i < samples.size(); ++i)
     if (!removed[i]) r.nodes.push_back(samples[i]);
   const auto t_elim = std::chrono::steady_clock::now();

@@ -82,12 +82,23 @@ void for_each_tensor(const cv::Mat& normals, const PoiGraph& g, int n, F&& f) {
 constexpr int kBranchNear = 8, kBranchFar = 40;
 // Breadth-first search state along the skeleton, reused across junctions (stamped).
 struct BranchWalk {
-  // dist and branch are read only where stamped: left uninitialised (no image-sized
-  // memset per capture).
-  std::vector<int> stamp;
-  std::unique_ptr<int[]> dist, branch;
+  // A pixel's state in one record: one cache miss per pixel reached, not three.
+  // dist and branch are read only where stamped.
+  struct Cell {
+    int stamp;
+    int16_t dist;    // <= kBranchFar
+    int16_t branch;  // < 8 per cluster pixel
+  };
+  std::vector<Cell> cell;
   int now = 0;
-  explicit BranchWalk(size_t cells) : stamp(cells, 0), dist(new int[cells]), branch(new int[cells]) {}
+  // Buffers kept across junctions: the queue, and the fitted pixels with their branch.
+  std::vector<cv::Point> queue;
+  struct Fitted {
+    int branch;
+    cv::Point2d p;
+  };
+  std::vector<Fitted> fitted;
+  explicit BranchWalk(size_t cells) : cell(cells, Cell{0, 0, 0}) {}
 };
 
 std::optional<cv::Point> branch_meeting_point(const cv::Mat& skel, const std::vector<cv::Point>& cluster, int max_move,
@@ -97,51 +108,63 @@ std::optional<cv::Point> branch_meeting_point(const cv::Mat& skel, const std::ve
   const int w = skel.cols, h = skel.rows;
   // Breadth-first from the cluster along the skeleton, labelling pixels by branch.
   ++walk.now;
-  std::vector<cv::Point> queue(cluster.begin(), cluster.end());
+  std::vector<cv::Point>& queue = walk.queue;
+  queue.assign(cluster.begin(), cluster.end());
+  walk.fitted.clear();
   for (const cv::Point p : cluster) {
     const auto k = static_cast<size_t>(p.y * w + p.x);
-    walk.stamp[k] = walk.now, walk.dist[k] = 0, walk.branch[k] = -1;
+    walk.cell[k] = {walk.now, 0, -1};
   }
   int branches_found = 0;
-  std::vector<std::vector<cv::Point2d>> pts;
   for (size_t qi = 0; qi < queue.size(); ++qi) {
     const cv::Point p = queue[qi];
     const auto kp = static_cast<size_t>(p.y * w + p.x);
-    const int dp = walk.dist[kp];
+    const BranchWalk::Cell here = walk.cell[kp];
+    const int dp = here.dist;
     if (dp >= kBranchFar) continue;
     for (unsigned bits = neighbour_bits(skel, p.x, p.y); bits; bits &= bits - 1) {
       const int i = std::countr_zero(bits);  // in circular order, as the queue's order depends on it
       const cv::Point q(p.x + kCu[i], p.y + kCv[i]);
       const auto kq = static_cast<size_t>(q.y * w + q.x);
-      if (walk.stamp[kq] == walk.now) continue;
-      walk.stamp[kq] = walk.now;
-      walk.dist[kq] = dp + 1;
-      const int b = walk.branch[kp] >= 0 ? walk.branch[kp] : branches_found++;
-      walk.branch[kq] = b;
-      if (static_cast<size_t>(b) >= pts.size()) pts.resize(static_cast<size_t>(b) + 1);
-      if (dp + 1 >= kBranchNear) pts[static_cast<size_t>(b)].emplace_back(q.x, q.y);
+      BranchWalk::Cell& next = walk.cell[kq];
+      if (next.stamp == walk.now) continue;
+      const int b = here.branch >= 0 ? here.branch : branches_found++;
+      next = {walk.now, static_cast<int16_t>(dp + 1), static_cast<int16_t>(b)};
+      if (dp + 1 >= kBranchNear) walk.fitted.push_back({b, cv::Point2d(q.x, q.y)});
       queue.push_back(q);
     }
   }
   // Sum over lines of (I - n n^T) x = sum (I - n n^T) p, n the line's direction.
   cv::Matx22d A(0, 0, 0, 0);
   cv::Vec2d b(0, 0);
-  int lines = 0;
-  for (const auto& line : pts) {
-    if (line.size() < 5) continue;
-    cv::Point2d mean(0, 0);
-    for (const auto& p : line) mean += p;
-    mean /= static_cast<double>(line.size());
+  // Each branch's line: its mean, then its scatter about the mean, each summed in
+  // the order the pixels were reached.
+  struct Line {
+    size_t n = 0;
+    cv::Point2d mean{0, 0};
     double sxx = 0, sxy = 0, syy = 0;
-    for (const auto& p : line) {
-      const cv::Point2d d = p - mean;
-      sxx += d.x * d.x, sxy += d.x * d.y, syy += d.y * d.y;
-    }
-    const double angle = 0.5 * std::atan2(2 * sxy, sxx - syy);
+  };
+  std::vector<Line> line(static_cast<size_t>(branches_found));
+  for (const auto& [br, p] : walk.fitted) {
+    Line& l = line[static_cast<size_t>(br)];
+    l.mean += p;
+    ++l.n;
+  }
+  for (Line& l : line)
+    if (l.n) l.mean /= static_cast<double>(l.n);
+  for (const auto& [br, p] : walk.fitted) {
+    Line& l = line[static_cast<size_t>(br)];
+    const cv::Point2d d = p - l.mean;
+    l.sxx += d.x * d.x, l.sxy += d.x * d.y, l.syy += d.y * d.y;
+  }
+  int lines = 0;
+  for (const Line& l : line) {
+    if (l.n < 5) continue;
+    const double angle = 0.5 * std::atan2(2 * l.sxy, l.sxx - l.syy);
     const cv::Vec2d n(std::cos(angle), std::sin(angle));
     const cv::Matx22d P(1 - n[0] * n[0], -n[0] * n[1], -n[0] * n[1], 1 - n[1] * n[1]);
     A += P;
-    b += P * cv::Vec2d(mean.x, mean.y);
+    b += P * cv::Vec2d(l.mean.x, l.mean.y);
     ++lines;
   }
   if (lines < 3) return std::nullopt;

@@ -107,6 +107,7 @@ class DartPass {
         if (val < c.field && val < cap) {
           c = {val, id};
           heap_.push(val, q);
+          if constexpr (!kFine) g_.prefetch_block_edges(q);  // popped soon: its edges are a cache miss
         } else if (other >= 0 && other != id) {
           Other& o = others_[static_cast<size_t>(other)];
           const float d = (val + s_id) + (c.field + o.sf);

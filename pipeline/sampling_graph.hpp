@@ -46,6 +46,8 @@ class SamplingGraph {
     const auto n = static_cast<size_t>(node);
     for (uint32_t i = offset_[n]; i < offset_[n + 1]; ++i) f(edges_[i].to, edges_[i].len);
   }
+  // Starts loading a node's edges (k > 1): a search calls it when it queues the node.
+  void prefetch_block_edges(int node) const { __builtin_prefetch(edges_.data() + offset_[static_cast<size_t>(node)]); }
   template <class F>
   void for_each_fine_neighbour(int node, F&& f) const {  // k == 1
     fine_->for_each_neighbour(pixel_[static_cast<size_t>(node)], [&](int q, float l) {

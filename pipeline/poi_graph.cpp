@@ -1,5 +1,6 @@
 #include "pipeline/poi_graph.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <opencv2/core.hpp>
@@ -46,6 +47,64 @@ STIPPLE_AVX2_CLONE void measure_row(size_t n, size_t dir, int du, int dstep, con
   }
 }
 
+// The interior of a row that has one below (1 <= u < w - 1: every direction stays in
+// the image): join_row's and link_bits' work for all four directions in one loop, so
+// that a pixel's four lengths and its bits are written together. Row v: m0, d0; row
+// v + 1: m1, d1; all from u = 0.
+STIPPLE_AVX2_CLONE size_t join_interior(size_t w, float cut, const uint8_t* __restrict m0, const uint8_t* __restrict m1,
+                                        const float* __restrict d0, const float* __restrict d1,
+                                        std::array<float, 4>* __restrict len, uint8_t* __restrict links) {
+  size_t cuts = 0;
+  for (size_t i = 1; i + 1 < w; ++i) {
+    const bool in = m0[i] != 0;
+    const float d = d0[i];
+    int bits = 0;
+    const auto join = [&](int dir, uint8_t mq, float dq) {
+      const bool both = in & (mq != 0);
+      const bool near = std::abs(d - dq) <= cut;
+      len[i][static_cast<size_t>(dir)] = (both & near) ? 0.0f : -1.0f;
+      cuts += both & !near;
+      bits |= int{both & near} << dir;
+    };
+    join(0, m0[i + 1], d0[i + 1]);
+    join(1, m1[i - 1], d1[i - 1]);
+    join(2, m1[i], d1[i]);
+    join(3, m1[i + 1], d1[i + 1]);
+    links[i] = static_cast<uint8_t>(bits);
+  }
+  return cuts;
+}
+
+// measure_row's and link_bits' work for the interior of a row that has one below, all
+// four directions in one loop (as join_interior). Points p0 (row v), p1 (row v + 1) and
+// masks from u = 0.
+STIPPLE_AVX2_CLONE void measure_interior(size_t w, const float* __restrict p0, const float* __restrict p1,
+                                         const uint8_t* __restrict m0, const uint8_t* __restrict m1,
+                                         std::array<float, 4>* __restrict len, uint8_t* __restrict links) {
+  for (size_t i = 1; i + 1 < w; ++i) {
+    const float x = p0[3 * i], y = p0[3 * i + 1], z = p0[3 * i + 2];
+    const bool in = m0[i] != 0;
+    int bits = 0;
+    const auto measure = [&](int dir, const float* q, uint8_t mq) {
+      const float l = len[i][static_cast<size_t>(dir)];
+      const float e0 = q[0] - x, e1 = q[1] - y, e2 = q[2] - z;
+      float dd = e0 * e0;  // as measure_row: the same value
+      dd += e1 * e1;
+      dd += e2 * e2;
+      const bool both = in & (mq != 0);
+      const float measured = both ? std::sqrt(dd) : -1.0f;
+      const float out = l < 0 ? l : measured;
+      len[i][static_cast<size_t>(dir)] = out;
+      bits |= int{out >= 0} << dir;
+    };
+    measure(0, p0 + 3 * (i + 1), m0[i + 1]);
+    measure(1, p1 + 3 * (i - 1), m1[i - 1]);
+    measure(2, p1 + 3 * i, m1[i]);
+    measure(3, p1 + 3 * (i + 1), m1[i + 1]);
+    links[i] = static_cast<uint8_t>(bits);
+  }
+}
+
 // Bit dir of links[i]: whether len[i][dir] is an edge (vectorised, simd.hpp).
 STIPPLE_AVX2_CLONE void link_bits(size_t n, const std::array<float, 4>* __restrict len, uint8_t* __restrict links) {
   for (size_t i = 0; i < n; ++i)
@@ -79,21 +138,33 @@ PoiGraph::PoiGraph(const cv::Mat& poi, const cv::Mat& disparity, const PoiGraphO
   const auto cut = static_cast<float>(o.cut_disparity);
   len_.resize(n);
   links_.resize(n);
-  for (int v = 0; v < h_; ++v) {  // row by row, all directions: one pass through memory
+  // Pixels [ua, ub) of row v, one direction at a time.
+  const auto join_columns = [&](int v, int ua, int ub) {
     const auto row = static_cast<size_t>(v * w_);
     for (size_t dir = 0; dir < 4; ++dir) {
       const int du = kDu[dir], dv = kDv[dir];
       // No forward edge leaves the image: the last row (down) and the first or last
       // column (diagonals, right) have none.
-      const int u0 = std::max(0, -du), u1 = v + dv < h_ ? std::min(w_, w_ - du) : u0;
-      for (int u = 0; u < u0; ++u) len_[row + static_cast<size_t>(u)][dir] = -1.0f;
-      for (int u = std::max(u0, u1); u < w_; ++u) len_[row + static_cast<size_t>(u)][dir] = -1.0f;
+      const int u0 = std::max({ua, 0, -du}), u1 = v + dv < h_ ? std::min({ub, w_, w_ - du}) : u0;
+      for (int u = ua; u < std::min(u0, ub); ++u) len_[row + static_cast<size_t>(u)][dir] = -1.0f;
+      for (int u = std::max({ua, u0, u1}); u < ub; ++u) len_[row + static_cast<size_t>(u)][dir] = -1.0f;
       if (u1 <= u0) continue;
       cut_ +=
           join_row(static_cast<size_t>(u1 - u0), dir, cut, poi.ptr<uint8_t>(v) + u0, poi.ptr<uint8_t>(v + dv) + u0 + du,
                    disparity.ptr<float>(v) + u0, disparity.ptr<float>(v + dv) + u0 + du, len_.data() + row + u0);
     }
-    link_bits(static_cast<size_t>(w_), len_.data() + row, links_.data() + row);  // while the row is in cache
+    link_bits(static_cast<size_t>(ub - ua), len_.data() + row + ua, links_.data() + row + ua);
+  };
+  for (int v = 0; v < h_; ++v) {  // row by row, all directions: one pass through memory
+    if (v + 1 == h_ || w_ < 3) {
+      join_columns(v, 0, w_);
+      continue;
+    }
+    const auto row = static_cast<size_t>(v * w_);
+    join_columns(v, 0, 1);
+    cut_ += join_interior(static_cast<size_t>(w_), cut, poi.ptr<uint8_t>(v), poi.ptr<uint8_t>(v + 1),
+                          disparity.ptr<float>(v), disparity.ptr<float>(v + 1), len_.data() + row, links_.data() + row);
+    join_columns(v, w_ - 1, w_);
   }
 }
 
@@ -123,16 +194,29 @@ void PoiGraph::measure(const cv::Mat& points) {
   CV_CheckEQ(points.rows, h_, "");
   for (int v = 0; v < h_; ++v)
     keep_finite(static_cast<size_t>(w_), points.ptr<float>(v), poi_.data() + static_cast<size_t>(v * w_));
-  for (int v = 0; v < h_; ++v) {  // row by row, all directions: one pass through memory
+  // Pixels [ua, ub) of row v, one direction at a time.
+  const auto measure_columns = [&](int v, int ua, int ub) {
     const auto row = static_cast<size_t>(v * w_);
     for (size_t dir = 0; dir < 4; ++dir) {
       const int du = kDu[dir], dv = kDv[dir];
       if (v + dv >= h_) continue;
-      const int u0 = std::max(0, -du), u1 = std::min(w_, w_ - du);
+      const int u0 = std::max({ua, 0, -du}), u1 = std::min({ub, w_, w_ - du});
+      if (u1 <= u0) continue;
       measure_row(static_cast<size_t>(u1 - u0), dir, du, w_ * dv, points.ptr<float>(v) + 3 * u0,
                   points.ptr<float>(v + dv) + 3 * (u0 + du), poi_.data() + row + u0, len_.data() + row + u0);
     }
-    link_bits(static_cast<size_t>(w_), len_.data() + row, links_.data() + row);
+    link_bits(static_cast<size_t>(ub - ua), len_.data() + row + ua, links_.data() + row + ua);
+  };
+  for (int v = 0; v < h_; ++v) {  // row by row, all directions: one pass through memory
+    if (v + 1 == h_ || w_ < 3) {
+      measure_columns(v, 0, w_);
+      continue;
+    }
+    const auto row = static_cast<size_t>(v * w_);
+    measure_columns(v, 0, 1);
+    measure_interior(static_cast<size_t>(w_), points.ptr<float>(v), points.ptr<float>(v + 1), poi_.data() + row,
+                     poi_.data() + row + static_cast<size_t>(w_), len_.data() + row, links_.data() + row);
+    measure_columns(v, w_ - 1, w_);
   }
 }
 

@@ -70,13 +70,19 @@ std::vector<int> dart_order(const cv::Mat& poi, const cv::Mat& classes, bool uni
 
 namespace {
 
-// The factor of eq. (3) at one pixel (1 on corners; 1 everywhere when uniform).
-float relative_radius_at(const Surface& s, int u, int v, const RadiusOptions& o, bool uniform) {
+// Element p = v * cols + u of a matrix: without a division when it is continuous.
+template <class T>
+const T& at_pixel(const cv::Mat& m, int p) {
+  return m.isContinuous() ? m.ptr<T>(0)[p] : m.at<T>(p / m.cols, p % m.cols);
+}
+
+// The factor of eq. (3) at pixel p (1 on corners; 1 everywhere when uniform).
+float relative_radius_at(const Surface& s, int p, const RadiusOptions& o, bool uniform) {
   if (uniform || s.classes.empty() || s.eigen.empty()) return 1.0f;
-  const auto cls = static_cast<PixelClass>(s.classes.at<uint8_t>(v, u));
+  const auto cls = static_cast<PixelClass>(at_pixel<uint8_t>(s.classes, p));
   if (cls == PixelClass::Corner) return 1.0f;
   const double C = cls == PixelClass::Sharp ? o.c_sharp : o.c_smooth;
-  const cv::Vec3f l = s.eigen.at<cv::Vec3f>(v, u);
+  const cv::Vec3f l = at_pixel<cv::Vec3f>(s.eigen, p);
   return static_cast<float>(1.0 + std::exp(C * l[1]) + std::exp(C * l[2]));
 }
 
@@ -134,7 +140,7 @@ void sample_fast(const Surface& surface, const SamplerOptions& options, uint64_t
   const bool ordered = !options.uniform && !surface.classes.empty();
   for (int node = 0; node < static_cast<int>(g.size()); ++node) {
     const int p = g.pixel(node);
-    by_class[ordered ? std::min<int>(surface.classes.at<uint8_t>(p / w, p % w), 2) : 0].push_back(node);
+    by_class[ordered ? std::min<int>(at_pixel<uint8_t>(surface.classes, p), 2) : 0].push_back(node);
   }
   Rng rng(seed);
   std::vector<int> nodes;
@@ -147,8 +153,8 @@ void sample_fast(const Surface& surface, const SamplerOptions& options, uint64_t
   std::vector<uint8_t> smooth(g.size(), 1);
   for (size_t node = 0; node < g.size(); ++node) {
     const int p = g.pixel(static_cast<int>(node));
-    fn[node] = relative_radius_at(surface, p % w, p / w, options.radius, options.uniform);
-    if (ordered) smooth[node] = surface.classes.at<uint8_t>(p / w, p % w) == 0;
+    fn[node] = relative_radius_at(surface, p, options.radius, options.uniform);
+    if (ordered) smooth[node] = at_pixel<uint8_t>(surface.classes, p) == 0;
   }
   const double t_prep = ms();
   const FastResult r = fast_sample(surface, g, nodes, fn, smooth, options.budget, options.progressive, cancel);

@@ -289,53 +289,68 @@ std::vector<char> fine_conflicts(const Surface& surface, const SamplingGraph& g,
   if (g.block_size() == 1 || m < 2) return out;  // the graph is the full-resolution graph: exact already
   float f_max = 0;
   for (int node : samples) f_max = std::max(f_max, f[static_cast<size_t>(node)]);
-  const double cell = 2.0 * s * f_max;
-  // Each sample's point and cell. A hash grid of cells 2 s f_max wide, as a table of
-  // lists: a sample is listed in its cell's slot; cells that share a slot only add
-  // candidates the 3D test removes.
+  // Pairs are closer than s (f_a + f_b) <= L = 2 s f_max. A hash grid of cells 2L
+  // wide (with a margin for rounding): the L-ball around a point stays within the two
+  // cells nearest it along each axis, so 8 cells are read, not 27 of cells L wide
+  // (each holds about 4 times as many samples: they lie on a surface). Samples are
+  // bucketed by their cell's slot, with what the 3D test reads, so candidates are read
+  // in order; cells that share a slot only add candidates the 3D test removes.
+  const double cell = 4.0 * s * f_max * (1 + 1e-4);
   const auto* pts = surface.points.ptr<cv::Vec3f>(0);
   std::vector<cv::Vec3f> point(m);
-  std::vector<std::array<int64_t, 3>> cell_of(m);
+  std::vector<std::array<int64_t, 3>> lower(m);  // per axis: the first of the two cells
+  std::vector<uint32_t> home(m);                 // the slot of the sample's own cell
+  size_t slots = 1;
+  while (slots < 2 * m) slots *= 2;
+  constexpr uint64_t kPrime[3] = {73856093, 19349663, 83492791};
   for (size_t i = 0; i < m; ++i) {
     point[i] = pts[g.pixel(samples[i])];
-    for (int c = 0; c < 3; ++c)
-      cell_of[i][static_cast<size_t>(c)] = static_cast<int64_t>(std::floor(point[i][c] / cell));
+    uint64_t h = 0;
+    for (size_t c = 0; c < 3; ++c) {
+      const double x = point[i][static_cast<int>(c)] / cell, k = std::floor(x);
+      h ^= static_cast<uint64_t>(static_cast<int64_t>(k)) * kPrime[c];
+      lower[i][c] = static_cast<int64_t>(k) - (x - k < 0.5 ? 1 : 0);
+    }
+    home[i] = static_cast<uint32_t>(h & (slots - 1));
   }
-  size_t slots = 1;
-  while (slots < 4 * m) slots *= 2;
-  auto slot = [&](const std::array<int64_t, 3>& c, int dx, int dy, int dz) {
-    const auto h = (static_cast<uint64_t>(c[0] + dx) * 73856093) ^ (static_cast<uint64_t>(c[1] + dy) * 19349663) ^
-                   (static_cast<uint64_t>(c[2] + dz) * 83492791);
-    return static_cast<size_t>(h & (slots - 1));
+  struct Entry {
+    cv::Vec3f p;
+    float f;
+    uint32_t j;
   };
-  std::vector<int> head(slots, -1), next(m, -1);
-  for (size_t i = 0; i < m; ++i) {
-    int& h = head[slot(cell_of[i], 0, 0, 0)];
-    next[i] = h;
-    h = static_cast<int>(i);
+  std::vector<uint32_t> start(slots + 1, 0);
+  for (size_t i = 0; i < m; ++i) ++start[home[i] + 1];
+  for (size_t sl = 0; sl < slots; ++sl) start[sl + 1] += start[sl];
+  std::vector<Entry> entries(m);  // by slot, in index order within one
+  {
+    std::vector<uint32_t> fill(start.begin(), start.end() - 1);
+    for (size_t i = 0; i < m; ++i)
+      entries[fill[home[i]]++] = {point[i], f[static_cast<size_t>(samples[i])], static_cast<uint32_t>(i)};
   }
   GeodesicSearch search(surface.graph);
-  std::vector<int> seen(slots, -1);  // per slot: the last sample that visited it
+  std::vector<uint32_t> seen(slots, UINT32_MAX);  // per slot: the last sample that read it
   for (size_t i = 0; i < m; ++i) {
     if (out[i]) continue;
     const cv::Vec3f a = point[i];
     const float fa = f[static_cast<size_t>(samples[i])];
-    // The 27 cells around, each slot once (cells can share one). The order does not
-    // matter: a check of (i, j) only ever marks j.
-    for (int c = 0; c < 27; ++c) {
-      const size_t sl = slot(cell_of[i], c / 9 - 1, c / 3 % 3 - 1, c % 3 - 1);
-      if (seen[sl] == static_cast<int>(i)) continue;
-      seen[sl] = static_cast<int>(i);
-      for (int jj = head[sl]; jj >= 0; jj = next[static_cast<size_t>(jj)]) {
-        const auto j = static_cast<size_t>(jj);
-        if (j <= i || out[j]) continue;
-        const float limit = s * (fa + f[static_cast<size_t>(samples[j])]);
-        const cv::Vec3f d = point[j] - a;
+    // The order does not matter: a check of (i, j) only ever marks j.
+    for (int c = 0; c < 8; ++c) {
+      uint64_t h = 0;
+      for (size_t axis = 0; axis < 3; ++axis)
+        h ^= static_cast<uint64_t>(lower[i][axis] + ((c >> axis) & 1)) * kPrime[axis];
+      const auto sl = static_cast<size_t>(h & (slots - 1));
+      if (seen[sl] == i) continue;
+      seen[sl] = static_cast<uint32_t>(i);
+      for (uint32_t k = start[sl]; k < start[sl + 1]; ++k) {
+        const Entry& e = entries[k];
+        if (e.j <= i || out[e.j]) continue;
+        const float limit = s * (fa + e.f);
+        const cv::Vec3f d = e.p - a;
         if (d.dot(d) >= limit * limit) continue;
         ++r.suspicious;
-        if (search.within(g.pixel(samples[i]), g.pixel(samples[j]), limit, surface.points)) {
+        if (search.within(g.pixel(samples[i]), g.pixel(samples[e.j]), limit, surface.points)) {
           ++r.conflicts;
-          out[j] = 1;  // the later one: samples are in acceptance (feature) order
+          out[e.j] = 1;  // the later one: samples are in acceptance (feature) order
         }
       }
     }

@@ -268,6 +268,15 @@ int run_daemon_bench(const DaemonBenchOptions& o) {
                    daemon, daemon / matcher, daemon / matcher_all, workers, clouds, run.sub->short_clouds,
                    counter(st, "dropped"), st.latency_ms.p50, st.latency_ms.p99)
             << std::flush;
+  // A machine whose speed drifts (a VM, thermal limits) moves the baseline under the
+  // daemon: say so, with the ratio against each of the two measurements.
+  const double drift = std::abs(matcher_after - matcher_before) / matcher;
+  if (drift > 0.1)
+    std::cout << fmt::format(
+                     "note: the matcher's rate moved {:.0f} % between its two measurements (the machine's speed "
+                     "changed); against each alone the daemon is {:.2f}x and {:.2f}x: run again for a firm figure\n",
+                     100 * drift, daemon / matcher_before, daemon / matcher_after)
+              << std::flush;
   // Where the time goes: the daemon's per-stage medians (wall time while the stages
   // share the cores, so they add up to more than one capture's period).
   std::string stages;
@@ -298,6 +307,7 @@ int run_daemon_bench(const DaemonBenchOptions& o) {
     std::ofstream(o.json) << nlohmann::json{{"matcher_fps", matcher},
                                             {"matcher_fps_before", matcher_before},
                                             {"matcher_fps_after", matcher_after},
+                                            {"matcher_drift", drift},
                                             {"matcher_all_streams_fps", matcher_all},
                                             {"daemon_fps", daemon},
                                             {"ratio", daemon / matcher},

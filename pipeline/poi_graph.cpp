@@ -122,6 +122,22 @@ STIPPLE_AVX2_CLONE void keep_finite(size_t n, const float* __restrict p, uint8_t
   }
 }
 
+// Row by row, all directions (one pass through memory): the interior of every row that
+// has one below in one loop, interior(v); the first and last column, and the last row,
+// one direction at a time, columns(v, ua, ub) for pixels [ua, ub).
+template <class Columns, class Interior>
+void by_rows(int w, int h, Columns&& columns, Interior&& interior) {
+  for (int v = 0; v < h; ++v) {
+    if (v + 1 == h || w < 3) {
+      columns(v, 0, w);
+      continue;
+    }
+    columns(v, 0, 1);
+    interior(v);
+    columns(v, w - 1, w);
+  }
+}
+
 }  // namespace
 
 PoiGraph::PoiGraph(const cv::Mat& poi, const cv::Mat& disparity, const PoiGraphOptions& o)
@@ -155,17 +171,11 @@ PoiGraph::PoiGraph(const cv::Mat& poi, const cv::Mat& disparity, const PoiGraphO
     }
     link_bits(static_cast<size_t>(ub - ua), len_.data() + row + ua, links_.data() + row + ua);
   };
-  for (int v = 0; v < h_; ++v) {  // row by row, all directions: one pass through memory
-    if (v + 1 == h_ || w_ < 3) {
-      join_columns(v, 0, w_);
-      continue;
-    }
+  by_rows(w_, h_, join_columns, [&](int v) {
     const auto row = static_cast<size_t>(v * w_);
-    join_columns(v, 0, 1);
     cut_ += join_interior(static_cast<size_t>(w_), cut, poi.ptr<uint8_t>(v), poi.ptr<uint8_t>(v + 1),
                           disparity.ptr<float>(v), disparity.ptr<float>(v + 1), len_.data() + row, links_.data() + row);
-    join_columns(v, w_ - 1, w_);
-  }
+  });
 }
 
 PoiGraph::PoiGraph(const cv::Mat& poi, const std::array<std::vector<float>, 4>& length, const PoiGraphOptions& o)
@@ -207,17 +217,11 @@ void PoiGraph::measure(const cv::Mat& points) {
     }
     link_bits(static_cast<size_t>(ub - ua), len_.data() + row + ua, links_.data() + row + ua);
   };
-  for (int v = 0; v < h_; ++v) {  // row by row, all directions: one pass through memory
-    if (v + 1 == h_ || w_ < 3) {
-      measure_columns(v, 0, w_);
-      continue;
-    }
+  by_rows(w_, h_, measure_columns, [&](int v) {
     const auto row = static_cast<size_t>(v * w_);
-    measure_columns(v, 0, 1);
     measure_interior(static_cast<size_t>(w_), points.ptr<float>(v), points.ptr<float>(v + 1), poi_.data() + row,
                      poi_.data() + row + static_cast<size_t>(w_), len_.data() + row, links_.data() + row);
-    measure_columns(v, w_ - 1, w_);
-  }
+  });
 }
 
 double PoiGraph::median_horizontal_edge() const {

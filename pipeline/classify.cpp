@@ -45,10 +45,10 @@ std::array<uint8_t, 256> crossing_table() {
   return t;
 }
 
-// Calls f(u, v, t) for every POI pixel with T = sum N N^T over its cut-aware window
-// (window_sum.hpp): t holds 6 channels xx xy xz yy yz zz.
+// Calls f(r) for every row with POI pixels, r (window_sum.hpp) holding 6 channels of
+// T = sum N N^T over each pixel's cut-aware window: xx xy xz yy yz zz.
 template <class F>
-void for_each_tensor(const cv::Mat& normals, const PoiGraph& g, int n, F&& f) {
+void for_each_tensor_row(const cv::Mat& normals, const PoiGraph& g, int n, F&& f) {
   const int w = g.width();
   constexpr int kC = 6;
   LinePrefix<kC> pre(w);
@@ -64,14 +64,10 @@ void for_each_tensor(const cv::Mat& normals, const PoiGraph& g, int n, F&& f) {
     for_each_window_run(
         w, n, [&](int u) { return g.joined(v * w + u, 0); }, [&](int u) { return g.in_poi(v * w + u); },
         [&](int u, int lo, int hi) {
-          for (int c = 0; c < kC; ++c) x[static_cast<size_t>(u) * kC + c] = pre.sum(lo, hi, c);
+          for (int c = 0; c < kC; ++c) x[static_cast<size_t>(c * w + u)] = pre.sum(lo, hi, c);
         });
   };
-  for_each_window_sum<kC>(g, n, row_values, [&](int u, int v, const double* lo, const double* hi) {
-    float t[kC];
-    for (int c = 0; c < kC; ++c) t[c] = static_cast<float>(hi[c] - lo[c]);
-    f(u, v, t);
-  });
+  for_each_window_row<kC>(g, n, row_values, f);
 }
 
 // The least-squares meeting point of the straight lines through a junction's branches.
@@ -217,8 +213,20 @@ STIPPLE_AVX2_CLONE void eigenvalues_fixed_steps(size_t n, const float* __restric
 
 }  // namespace
 
+void TensorBatch::assign(const WindowRow& r) {
+  const size_t n = r.size;
+  if (u.size() < n) {  // grown rarely: a row's batch is reused for the next
+    u.resize(n);
+    for (auto& c : m) c.resize(n);
+  }
+  for (size_t i = 0; i < n; ++i) u[i] = r.u[i];
+  for (size_t c = 0; c < 6; ++c)
+    for (size_t i = 0; i < n; ++i) m[c][i] = static_cast<float>(r.sum(i, c));
+  n_ = n;
+}
+
 void TensorBatch::add(int pixel_u, const float* t) {
-  if (n_ == u.size()) {  // grown rarely: a row's batch is reused for the next
+  if (n_ == u.size()) {
     const size_t cap = std::max<size_t>(64, 2 * n_);
     u.resize(cap);
     for (auto& c : m) c.resize(cap);
@@ -328,27 +336,18 @@ Classification classify_pixels(const cv::Mat& normals, const PoiGraph& g, const 
   c.high_curvature = cv::Mat::zeros(h, w, CV_8UC1);
   // A row's tensors are solved together (TensorBatch: vectorised, no branches per pixel).
   TensorBatch batch;
-  int row = -1;
-  const auto flush = [&] {
+  for_each_tensor_row(normals, g, o.window, [&](const WindowRow& row) {
+    batch.assign(row);
     batch.solve();
-    auto* e = c.eigen.ptr<cv::Vec3f>(row);
-    auto* hc = c.high_curvature.ptr<uint8_t>(row);
+    auto* e = c.eigen.ptr<cv::Vec3f>(row.v);
+    auto* hc = c.high_curvature.ptr<uint8_t>(row.v);
     for (size_t i = 0; i < batch.size(); ++i) {
       const int u = batch.u[i];
       const float l1 = batch.l1[i], l2 = batch.l2[i], l3 = batch.l3[i];
       e[u] = cv::Vec3f(l1, l2, l3);
       if (l1 > 0 && (static_cast<double>(l2) + l3) / l1 >= o.threshold) hc[u] = 255;
     }
-    batch.clear();
-  };
-  for_each_tensor(normals, g, o.window, [&](int u, int v, const float* t) {
-    if (v != row) {
-      if (row >= 0) flush();
-      row = v;
-    }
-    batch.add(u, t);
   });
-  if (row >= 0) flush();
   c.skeleton = zhang_suen_thinning(c.high_curvature);
   prune_spurs(c.skeleton, o.spur_length);
   c.classes = cv::Mat::zeros(h, w, CV_8UC1);

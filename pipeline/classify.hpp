@@ -52,14 +52,18 @@ int branches(const cv::Mat& skeleton, int u, int v);
 // trigonometry: four times cheaper than the closed form on this machine.
 cv::Vec3d tensor_eigenvalues(double xx, double xy, double xz, double yy, double yz, double zz);
 
+struct WindowRow;
+
 // tensor_eigenvalues for many tensors at once (a row of pixels), vectorised: add()
-// each tensor (6 channels xx xy xz yy yz zz) with its column, solve(), read l1 l2 l3
-// (the first size() entries; the arrays keep their length across clear()).
+// each tensor (6 channels xx xy xz yy yz zz) with its column, or assign() a row's
+// window sums (window_sum.hpp) at once; solve(), read l1 l2 l3 (the first size()
+// entries; the arrays keep their length across clear()).
 struct TensorBatch {
   std::vector<int> u;
   std::array<std::vector<float>, 6> m;
   std::vector<float> l1, l2, l3, late;
   void add(int pixel_u, const float* t);
+  void assign(const WindowRow& row);
   void solve();
   void clear() { n_ = 0; }
   size_t size() const { return n_; }

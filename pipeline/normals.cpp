@@ -98,47 +98,36 @@ Normals estimate_normals(const cv::Mat& disparity, const PoiGraph& g, const cv::
           const double s1 = pre.sum(lo, hi, 0), su = pre.sum(lo, hi, 1), suu = pre.sum(lo, hi, 2);
           const double sd = pre.sum(lo, hi, 3), sud = pre.sum(lo, hi, 4);
           const double sx = su - u * s1;
-          double* y = x + static_cast<size_t>(u) * kC;
-          y[0] = s1, y[1] = sx, y[2] = suu - 2.0 * u * su + double(u) * u * s1, y[3] = sd, y[4] = sud - u * sd;
-          y[5] = vv * s1, y[6] = vv * vv * s1, y[7] = vv * sx, y[8] = vv * sd;
+          double* y = x + u;  // channel c at y[c * w]
+          y[0] = s1, y[w] = sx, y[2 * w] = suu - 2.0 * u * su + double(u) * u * s1, y[3 * w] = sd;
+          y[4 * w] = sud - u * sd, y[5 * w] = vv * s1, y[6 * w] = vv * vv * s1, y[7 * w] = vv * sx;
+          y[8 * w] = vv * sd;
         });
   };
 
-  // Column pass: the window sums of a row's pixels, gathered channel by channel, then
-  // the row's plane fits solved together (fit_planes) and written in place.
+  // Column pass: a row's window sums, gathered channel by channel, then its plane fits
+  // solved together (fit_planes) and written in place.
   const auto stride = static_cast<size_t>(w);
   std::vector<double> sums(kC * stride), us(stride);
   std::vector<float> out(kOut * stride);
-  std::vector<int> cols;
-  cols.reserve(stride);
   const PlaneConstants k{q03, q13, q23, offset};
   size_t degenerate = 0;
-  int row = -1;
-  const auto flush = [&] {
-    const size_t m = cols.size();
-    fit_planes(m, stride, row, k, us.data(), sums.data(), out.data());
-    auto* nrm = r.normals.ptr<cv::Vec3f>(row);
-    auto* disp = r.disparity.ptr<float>(row);
-    const float* d = disparity.ptr<float>(row);
+  for_each_window_row<kC>(g, n, row_values, [&](const WindowRow& row) {
+    const size_t m = row.size;
+    for (size_t i = 0; i < m; ++i) us[i] = row.u[i];
+    for (size_t c = 0; c < kC; ++c)
+      for (size_t i = 0; i < m; ++i) sums[c * stride + i] = row.sum(i, c);
+    fit_planes(m, stride, row.v, k, us.data(), sums.data(), out.data());
+    auto* nrm = r.normals.ptr<cv::Vec3f>(row.v);
+    auto* disp = r.disparity.ptr<float>(row.v);
+    const float* d = disparity.ptr<float>(row.v);
     for (size_t i = 0; i < m; ++i) {
-      const int u = cols[i];
+      const int u = row.u[i];
       nrm[u] = cv::Vec3f(out[i], out[stride + i], out[2 * stride + i]);
       disp[u] = o.smooth ? out[3 * stride + i] : d[u];
       degenerate += out[4 * stride + i] != 0;
     }
-    cols.clear();
-  };
-  for_each_window_sum<kC>(g, n, row_values, [&](int u, int v, const double* lo, const double* hi) {
-    if (v != row) {
-      if (row >= 0) flush();
-      row = v;
-    }
-    const size_t i = cols.size();
-    cols.push_back(u);
-    us[i] = u;
-    for (size_t c = 0; c < kC; ++c) sums[c * stride + i] = hi[c] - lo[c];
   });
-  if (row >= 0) flush();
   r.degenerate = degenerate;
   return r;
 }

@@ -56,15 +56,27 @@ class LinePrefix {
   std::vector<double> s_;
 };
 
+// The window sums of one row's POI pixels, in a form a row-wide loop reads in order:
+// pixel i (column u[i]) has the sum of channel c at hi[i][c * stride] - lo[i][c * stride].
+struct WindowRow {
+  int v = 0;
+  size_t size = 0;
+  const int* u = nullptr;
+  const double* const* lo = nullptr;
+  const double* const* hi = nullptr;
+  size_t stride = 0;  // between channels
+  double sum(size_t i, size_t c) const { return hi[i][c * stride] - lo[i][c * stride]; }
+};
+
 // Window sums of K channels for every POI pixel, streamed row by row. The row pass is
-// the caller's: row_values(v, x) fills x[u * K + c] (c < K) with cell u's row-run sums
+// the caller's: row_values(v, x) fills x[c * w + u] (c < K) with cell u's row-run sums
 // lifted to the column pass's channels (zero for cells outside the POI). Column prefix
 // sums of those rows are kept in a ring 2n + 2 rows deep, enough for every window of
 // the row being emitted, so memory is O(w K n) instead of O(w h K) and every pass reads
-// memory in order. emit(u, v, a, b) gets pointers to K prefix values: the window sum of
-// channel c is b[c] - a[c].
-template <int K, class RowValues, class Emit>
-void for_each_window_sum(const PoiGraph& g, int n, RowValues&& row_values, Emit&& emit) {
+// memory in order. Channel-major rows let the caller gather a row's sums channel by
+// channel (contiguous stores). emit_row(r) gets each row with POI pixels (WindowRow).
+template <int K, class RowValues, class EmitRow>
+void for_each_window_row(const PoiGraph& g, int n, RowValues&& row_values, EmitRow&& emit_row) {
   const int w = g.width(), h = g.height();
   const auto wk = static_cast<size_t>(w) * K;
   // Rows of its column run each pixel reaches below itself (at most n), bottom up.
@@ -85,6 +97,8 @@ void for_each_window_sum(const PoiGraph& g, int n, RowValues&& row_values, Emit&
   // The ring rows row v's windows use, by offset from v - n: looked up once a row
   // instead of a modulo per pixel.
   std::vector<const double*> near(static_cast<size_t>(slots));
+  std::vector<int> us(static_cast<size_t>(w));
+  std::vector<const double*> los(static_cast<size_t>(w)), his(static_cast<size_t>(w));
   int computed = 0;  // prefix rows 0..computed are in the ring
   for (int v = 0; v < h; ++v) {
     for (; computed < std::min(h, v + n + 1); ++computed) {
@@ -94,15 +108,18 @@ void for_each_window_sum(const PoiGraph& g, int n, RowValues&& row_values, Emit&
       for (size_t i = 0; i < wk; ++i) b[i] = a[i] + x[i];
     }
     for (int k = 0; k < slots; ++k) near[static_cast<size_t>(k)] = row(std::max(0, v - n + k));
+    size_t m = 0;
     for (int u = 0; u < w; ++u) {
       const int p = v * w + u;
       int& up = above[static_cast<size_t>(u)];
       up = v > 0 && g.joined(p - w, 2) ? std::min(n, up + 1) : 0;
       if (!g.in_poi(p)) continue;
-      const auto off = static_cast<size_t>(u) * K;
-      emit(u, v, near[static_cast<size_t>(n - up)] + off,
-           near[static_cast<size_t>(n + below[static_cast<size_t>(p)] + 1)] + off);
+      us[m] = u;
+      los[m] = near[static_cast<size_t>(n - up)] + u;
+      his[m] = near[static_cast<size_t>(n + below[static_cast<size_t>(p)] + 1)] + u;
+      ++m;
     }
+    if (m) emit_row(WindowRow{v, m, us.data(), los.data(), his.data(), static_cast<size_t>(w)});
   }
 }
 

@@ -275,16 +275,19 @@ TEST(WindowSum, EqualsTheLShapedReachableWindowByBruteForce) {
       for_each_window_run(
           w, n, [&](int u) { return g.joined(v * w + u, 0); }, [&](int u) { return g.in_poi(v * w + u); },
           [&](int u, int lo, int hi) {
-            x[2 * u] = pre.sum(lo, hi, 0);
-            x[2 * u + 1] = pre.sum(lo, hi, 1);
+            x[u] = pre.sum(lo, hi, 0);
+            x[w + u] = pre.sum(lo, hi, 1);
           });
     };
     int emitted = 0;
-    for_each_window_sum<2>(g, n, row_values, [&](int u, int v, const double* lo, const double* hi) {
-      ++emitted;
-      ASSERT_TRUE(g.in_poi(v * w + u));
-      EXPECT_EQ(hi[0] - lo[0], expect.at<cv::Vec2d>(v, u)[0]) << "count at " << u << "," << v << " n " << n;
-      EXPECT_EQ(hi[1] - lo[1], expect.at<cv::Vec2d>(v, u)[1]) << "sum at " << u << "," << v << " n " << n;
+    for_each_window_row<2>(g, n, row_values, [&](const WindowRow& r) {
+      for (size_t i = 0; i < r.size; ++i) {
+        const int u = r.u[i], v = r.v;
+        ++emitted;
+        ASSERT_TRUE(g.in_poi(v * w + u));
+        EXPECT_EQ(r.sum(i, 0), expect.at<cv::Vec2d>(v, u)[0]) << "count at " << u << "," << v << " n " << n;
+        EXPECT_EQ(r.sum(i, 1), expect.at<cv::Vec2d>(v, u)[1]) << "sum at " << u << "," << v << " n " << n;
+      }
     });
     EXPECT_EQ(emitted, cv::countNonZero(poi));
   }

@@ -2,11 +2,11 @@
 
 #include <array>
 #include <bit>
-#include <memory>
 #include <opencv2/core.hpp>
 #include <optional>
 
 #include "common/types/sample_cloud.hpp"
+#include "pipeline/mask_scan.hpp"
 #include "pipeline/simd.hpp"
 #include "pipeline/thinning.hpp"
 #include "pipeline/window_sum.hpp"
@@ -77,7 +77,11 @@ void for_each_tensor_row(const cv::Mat& normals, const PoiGraph& g, int n, F&& f
 // 4-20 px leaves the corners 2-3.6 px off, 8-40 px puts both on their true pixel.
 constexpr int kBranchNear = 8, kBranchFar = 40;
 // Breadth-first search state along the skeleton, reused across junctions (stamped).
+// The search never leaves a square around the cluster's first pixel: the cluster lies
+// within 2 px of it and the search goes kBranchFar steps of at most 1 px, so a grid of
+// that square (64 KB, in cache) holds it instead of one of the whole image.
 struct BranchWalk {
+  static constexpr int kReach = kBranchFar + 2, kSide = 2 * kReach + 1;
   // A pixel's state in one record: one cache miss per pixel reached, not three.
   // dist and branch are read only where stamped.
   struct Cell {
@@ -85,8 +89,12 @@ struct BranchWalk {
     int16_t dist;    // <= kBranchFar
     int16_t branch;  // < 8 per cluster pixel
   };
-  std::vector<Cell> cell;
+  std::vector<Cell> cell = std::vector<Cell>(kSide * kSide, Cell{0, 0, 0});
+  cv::Point origin;  // the grid's centre: the cluster's first pixel
   int now = 0;
+  Cell& at(cv::Point p) {
+    return cell[static_cast<size_t>((p.y - origin.y + kReach) * kSide + (p.x - origin.x + kReach))];
+  }
   // Buffers kept across junctions: the queue, and the fitted pixels with their branch.
   std::vector<cv::Point> queue;
   struct Fitted {
@@ -94,7 +102,6 @@ struct BranchWalk {
     cv::Point2d p;
   };
   std::vector<Fitted> fitted;
-  explicit BranchWalk(size_t cells) : cell(cells, Cell{0, 0, 0}) {}
 };
 
 std::optional<cv::Point> branch_meeting_point(const cv::Mat& skel, const std::vector<cv::Point>& cluster, int max_move,
@@ -104,25 +111,21 @@ std::optional<cv::Point> branch_meeting_point(const cv::Mat& skel, const std::ve
   const int w = skel.cols, h = skel.rows;
   // Breadth-first from the cluster along the skeleton, labelling pixels by branch.
   ++walk.now;
+  walk.origin = start;
   std::vector<cv::Point>& queue = walk.queue;
   queue.assign(cluster.begin(), cluster.end());
   walk.fitted.clear();
-  for (const cv::Point p : cluster) {
-    const auto k = static_cast<size_t>(p.y * w + p.x);
-    walk.cell[k] = {walk.now, 0, -1};
-  }
+  for (const cv::Point p : cluster) walk.at(p) = {walk.now, 0, -1};
   int branches_found = 0;
   for (size_t qi = 0; qi < queue.size(); ++qi) {
     const cv::Point p = queue[qi];
-    const auto kp = static_cast<size_t>(p.y * w + p.x);
-    const BranchWalk::Cell here = walk.cell[kp];
+    const BranchWalk::Cell here = walk.at(p);
     const int dp = here.dist;
     if (dp >= kBranchFar) continue;
     for (unsigned bits = neighbour_bits(skel, p.x, p.y); bits; bits &= bits - 1) {
       const int i = std::countr_zero(bits);  // in circular order, as the queue's order depends on it
       const cv::Point q(p.x + kCu[i], p.y + kCv[i]);
-      const auto kq = static_cast<size_t>(q.y * w + q.x);
-      BranchWalk::Cell& next = walk.cell[kq];
+      BranchWalk::Cell& next = walk.at(q);
       if (next.stamp == walk.now) continue;
       const int b = here.branch >= 0 ? here.branch : branches_found++;
       next = {walk.now, static_cast<int16_t>(dp + 1), static_cast<int16_t>(b)};
@@ -285,9 +288,9 @@ void prune_spurs(cv::Mat& s, int length) {
   CV_CheckTypeEQ(s.type(), CV_8UC1, "skeleton");
   if (length <= 0) return;
   std::vector<cv::Point> ends;
-  for (int v = 0; v < s.rows; ++v)
-    for (int u = 0; u < s.cols; ++u)
-      if (s.at<uint8_t>(v, u) && branches(s, u, v) <= 1) ends.emplace_back(u, v);
+  for_each_set(s, [&](int u, int v) {
+    if (branches(s, u, v) <= 1) ends.emplace_back(u, v);
+  });
   std::vector<cv::Point> path;
   cv::Mat seen = cv::Mat::zeros(s.size(), CV_8UC1);
   for (const cv::Point e : ends) {
@@ -352,16 +355,14 @@ Classification classify_pixels(const cv::Mat& normals, const PoiGraph& g, const 
   prune_spurs(c.skeleton, o.spur_length);
   c.classes = cv::Mat::zeros(h, w, CV_8UC1);
   std::vector<cv::Point> junctions;
-  for (int v = 0; v < h; ++v)
-    for (int u = 0; u < w; ++u)
-      if (c.skeleton.at<uint8_t>(v, u)) {
-        c.classes.at<uint8_t>(v, u) = static_cast<uint8_t>(PixelClass::Sharp);
-        if (branches(c.skeleton, u, v) >= 3) junctions.emplace_back(u, v);
-      }
+  for_each_set(c.skeleton, [&](int u, int v) {
+    c.classes.at<uint8_t>(v, u) = static_cast<uint8_t>(PixelClass::Sharp);
+    if (branches(c.skeleton, u, v) >= 3) junctions.emplace_back(u, v);
+  });
   // Each cluster of junction pixels (within 2 px) becomes one corner, where its
   // branches meet.
   std::vector<char> done(junctions.size(), 0);
-  std::unique_ptr<BranchWalk> walk;  // only when there are junctions
+  BranchWalk walk;
   for (size_t i = 0; i < junctions.size(); ++i) {
     if (done[i]) continue;
     std::vector<cv::Point> cluster;
@@ -371,8 +372,7 @@ Classification classify_pixels(const cv::Mat& normals, const PoiGraph& g, const 
         done[j] = 1;
         cluster.push_back(junctions[j]);
       }
-    if (!walk) walk = std::make_unique<BranchWalk>(static_cast<size_t>(w) * static_cast<size_t>(h));
-    if (const auto corner = branch_meeting_point(c.skeleton, cluster, o.corner_search, c.high_curvature, *walk))
+    if (const auto corner = branch_meeting_point(c.skeleton, cluster, o.corner_search, c.high_curvature, walk))
       c.classes.at<uint8_t>(*corner) = static_cast<uint8_t>(PixelClass::Corner);
   }
   return c;

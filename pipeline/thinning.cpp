@@ -4,6 +4,8 @@
 #include <opencv2/core.hpp>
 #include <vector>
 
+#include "pipeline/mask_scan.hpp"
+
 namespace stipple::pipeline {
 namespace {
 
@@ -54,14 +56,13 @@ cv::Mat zhang_suen_thinning(const cv::Mat& mask) {
   std::vector<uint8_t> queued(static_cast<size_t>(w) * h, 0);
   for (int u = 0; u < w; ++u) queued[static_cast<size_t>(u)] = queued[static_cast<size_t>((h - 1) * w + u)] = 1;
   for (int v = 0; v < h; ++v) queued[static_cast<size_t>(v * w)] = queued[static_cast<size_t>(v * w + w - 1)] = 1;
-  for (int v = 1; v + 1 < h; ++v)
-    for (int u = 1; u + 1 < w; ++u) {
-      const int p = v * w + u;
-      if (px[p] && code_of(p) != 255) {
-        candidates.push_back(p);
-        queued[static_cast<size_t>(p)] = 1;
-      }
+  for_each_set(img, [&](int u, int v) {
+    const int p = v * w + u;
+    if (!queued[static_cast<size_t>(p)] && code_of(p) != 255) {  // not on the border
+      candidates.push_back(p);
+      queued[static_cast<size_t>(p)] = 1;
     }
+  });
   // The candidate loops are branchless (write, then advance by the condition): which
   // pixels go is data, and mispredicted branches were most of the time.
   size_t removed_in_pair = 0;

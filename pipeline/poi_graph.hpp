@@ -43,6 +43,10 @@ class PoiGraph {
   float forward(int p, int dir) const { return len_[static_cast<size_t>(p)][static_cast<size_t>(dir)]; }
   // True when pixels p and its forward neighbour in `dir` are joined (no cut).
   bool joined(int p, int dir) const { return (links_[static_cast<size_t>(p)] >> dir) & 1u; }
+  // The same for whole rows: byte p holds bit dir = joined(p, dir); and the POI mask,
+  // one byte per pixel (non-zero: in the POI). Row-major, width() bytes a row.
+  const uint8_t* links() const { return links_.data(); }
+  const uint8_t* poi_bytes() const { return poi_.data(); }
 
   // Calls f(q, length) for every neighbour q joined to p.
   template <class F>

@@ -68,6 +68,16 @@ struct WindowRow {
   double sum(size_t i, size_t c) const { return hi[i][c * stride] - lo[i][c * stride]; }
 };
 
+// One row of run lengths along columns, clipped to n: out[u] = min(n, from[u] + 1)
+// where the cell's edge to the next row (link bit 2, down) is joined, else 0.
+inline void reach_step(int w, int n, const uint8_t* __restrict links, const uint16_t* __restrict from,
+                       uint16_t* __restrict out) {
+  for (int u = 0; u < w; ++u) {
+    const int reach = std::min(n, from[u] + 1);
+    out[u] = static_cast<uint16_t>((links[u] & 4u) ? reach : 0);
+  }
+}
+
 // Window sums of K channels for every POI pixel, streamed row by row. The row pass is
 // the caller's: row_values(v, x) fills x[c * w + u] (c < K) with cell u's row-run sums
 // lifted to the column pass's channels (zero for cells outside the POI). Column prefix
@@ -79,17 +89,16 @@ template <int K, class RowValues, class EmitRow>
 void for_each_window_row(const PoiGraph& g, int n, RowValues&& row_values, EmitRow&& emit_row) {
   const int w = g.width(), h = g.height();
   const auto wk = static_cast<size_t>(w) * K;
-  // Rows of its column run each pixel reaches below itself (at most n), bottom up.
-  // Branchless (selects): which edges are cut is data.
+  // Rows of its column run each pixel reaches below itself (at most n), bottom up;
+  // above: the same upwards, for the current row. Row-wide loops on raw bytes, without
+  // branches: which edges are cut is data.
+  const uint8_t* links = g.links();
+  const uint8_t* poi = g.poi_bytes();
   std::vector<uint16_t> below(static_cast<size_t>(w) * static_cast<size_t>(h));
-  for (int u = 0; u < w; ++u) below[static_cast<size_t>((h - 1) * w + u)] = 0;
   for (int v = h - 2; v >= 0; --v)
-    for (int u = 0; u < w; ++u) {
-      const int p = v * w + u;
-      const int reach = std::min(n, below[static_cast<size_t>(p + w)] + 1);
-      below[static_cast<size_t>(p)] = static_cast<uint16_t>(g.joined(p, 2) ? reach : 0);
-    }
-  std::vector<int> above(static_cast<size_t>(w), 0);  // the same upwards, for the current row
+    reach_step(w, n, links + static_cast<size_t>(v) * w, below.data() + static_cast<size_t>(v + 1) * w,
+               below.data() + static_cast<size_t>(v) * w);
+  std::vector<uint16_t> above(static_cast<size_t>(w), 0), above_next(above.size());
   const int slots = 2 * n + 2;
   std::vector<double> prefix(static_cast<size_t>(slots) * wk), x(wk);
   const auto row = [&](int r) { return prefix.data() + static_cast<size_t>(r % slots) * wk; };
@@ -108,16 +117,18 @@ void for_each_window_row(const PoiGraph& g, int n, RowValues&& row_values, EmitR
       for (size_t i = 0; i < wk; ++i) b[i] = a[i] + x[i];
     }
     for (int k = 0; k < slots; ++k) near[static_cast<size_t>(k)] = row(std::max(0, v - n + k));
+    if (v > 0) {
+      reach_step(w, n, links + static_cast<size_t>(v - 1) * w, above.data(), above_next.data());
+      above.swap(above_next);
+    }
+    const uint8_t* in = poi + static_cast<size_t>(v) * w;
+    const uint16_t* down = below.data() + static_cast<size_t>(v) * w;
     size_t m = 0;
-    for (int u = 0; u < w; ++u) {
-      const int p = v * w + u;
-      int& up = above[static_cast<size_t>(u)];
-      up = v > 0 && g.joined(p - w, 2) ? std::min(n, up + 1) : 0;
-      if (!g.in_poi(p)) continue;
+    for (int u = 0; u < w; ++u) {  // every cell written, the POI ones kept
       us[m] = u;
-      los[m] = near[static_cast<size_t>(n - up)] + u;
-      his[m] = near[static_cast<size_t>(n + below[static_cast<size_t>(p)] + 1)] + u;
-      ++m;
+      los[m] = near[static_cast<size_t>(n - above[static_cast<size_t>(u)])] + u;
+      his[m] = near[static_cast<size_t>(n + down[u] + 1)] + u;
+      m += in[u] != 0;
     }
     if (m) emit_row(WindowRow{v, m, us.data(), los.data(), his.data(), static_cast<size_t>(w)});
   }

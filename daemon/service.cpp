@@ -9,6 +9,7 @@
 #include <sstream>
 
 #include "common/json/json_reader.hpp"
+#include "common/log/thread_name.hpp"
 #include "common/types/error.hpp"
 #include "common/wire/curve_keys.hpp"
 #include "daemon/endpoints.hpp"
@@ -214,7 +215,10 @@ void Service::start() {
     std::shared_lock lock(chain_mutex_);
     start_chain(*chain_);
   }
-  io_thread_ = std::thread([this] { io_loop(); });
+  io_thread_ = std::thread([this] {
+    name_this_thread("io");  // publisher, control socket, status, sd_notify
+    io_loop();
+  });
 }
 
 void Service::stop() {

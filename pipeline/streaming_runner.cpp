@@ -9,6 +9,8 @@
 #include <optional>
 #include <thread>
 
+#include "common/log/thread_name.hpp"
+
 namespace stipple::pipeline {
 namespace {
 
@@ -54,9 +56,15 @@ struct StreamingRunner::Impl {
     beats.back().name = "sink";
     for (auto& b : beats) b.last_ns = now_ns();
     for (int i = 0; i < options.surface_workers; ++i)
-      threads.emplace_back([this, i] { surface_loop(beats[static_cast<size_t>(i)]); });
-    threads.emplace_back([this] { sampler_loop(beats[beats.size() - 2]); });
-    threads.emplace_back([this] { sink_loop(beats.back()); });
+      threads.emplace_back([this, i] { surface_loop(named(beats[static_cast<size_t>(i)])); });
+    threads.emplace_back([this] { sampler_loop(named(beats[beats.size() - 2])); });
+    threads.emplace_back([this] { sink_loop(named(beats.back())); });
+  }
+
+  // The calling thread takes its beat's name (common/log/thread_name.hpp).
+  static Beat& named(Beat& b) {
+    name_this_thread(b.name);
+    return b;
   }
 
   static void beat(Beat& b, bool busy) {

@@ -8,6 +8,7 @@
 #include <mutex>
 #include <thread>
 
+#include "common/log/thread_name.hpp"
 #include "common/types/error.hpp"
 
 namespace stipple::drivers {
@@ -142,7 +143,10 @@ class ReplayCamera final : public CameraDriver {
     if (thread_.joinable()) return;
     session_->begin();
     state_ = DriverState::Streaming;
-    thread_ = std::thread([this, sink = std::move(sink)] { run(sink); });
+    thread_ = std::thread([this, sink = std::move(sink)] {
+      name_this_thread("replay");
+      run(sink);
+    });
   }
 
   void stop() override {

@@ -6,7 +6,11 @@
 #include <chrono>
 #include <condition_variable>
 #include <cstring>
+#include <filesystem>
+#include <fstream>
 #include <mutex>
+#include <set>
+#include <string>
 #include <thread>
 
 #include "drivers/capture.hpp"
@@ -130,6 +134,32 @@ TEST(StreamingRunner, DeliversInCaptureOrderWithSeveralWorkers) {
   EXPECT_EQ(seen.get_ids(), want);
   EXPECT_EQ(r.counters().processed, 30u);
   EXPECT_EQ(r.counters().dropped, 0u);
+}
+
+// Operators tell the stages apart in top -H / ps -L by the threads' names, the same
+// as in the status message's thread list.
+TEST(StreamingRunner, ThreadsCarryTheirStageNames) {
+  StreamingRunnerOptions o;
+  o.surface_workers = 2;
+  StreamingRunner r(
+      fake_stages([](uint64_t) {}), [](const CaptureInfo&, SampleCloud&&) {}, o);
+  const auto names = [] {
+    std::multiset<std::string> n;
+    for (const auto& t : std::filesystem::directory_iterator("/proc/self/task")) {
+      std::ifstream in(t.path() / "comm");
+      std::string name;
+      std::getline(in, name);
+      n.insert(name);
+    }
+    return n;
+  };
+  ASSERT_TRUE(eventually([&] { return names().count("sampler") == 1; }));
+  const auto n = names();
+  for (const char* want : {"surface0", "surface1", "sampler", "sink"}) EXPECT_EQ(n.count(want), 1u) << want;
+  std::vector<std::string> threads;
+  for (const auto& t : r.stats().threads) threads.push_back(t.name);
+  EXPECT_EQ(threads, (std::vector<std::string>{"surface0", "surface1", "sampler", "sink"}));
+  r.stop();
 }
 
 TEST(StreamingRunner, DropsTheOldestWaitingCaptureWithExactCounts) {

@@ -335,7 +335,7 @@ Classification classify_pixels(const cv::Mat& normals, const PoiGraph& g, const 
   CV_CheckEQ(normals.rows, g.height(), "");
   const int w = g.width(), h = g.height();
   Classification c;
-  c.eigen = cv::Mat(h, w, CV_32FC3, cv::Scalar::all(0));
+  c.eigen.create(h, w, CV_32FC3);  // zero outside the POI, filled row by row below
   c.high_curvature = cv::Mat::zeros(h, w, CV_8UC1);
   // A row's tensors are solved together (TensorBatch: vectorised, no branches per pixel).
   TensorBatch batch;
@@ -343,6 +343,7 @@ Classification classify_pixels(const cv::Mat& normals, const PoiGraph& g, const 
     batch.assign(row);
     batch.solve();
     auto* e = c.eigen.ptr<cv::Vec3f>(row.v);
+    std::fill(e, e + w, cv::Vec3f(0, 0, 0));
     auto* hc = c.high_curvature.ptr<uint8_t>(row.v);
     for (size_t i = 0; i < batch.size(); ++i) {
       const int u = batch.u[i];

@@ -73,8 +73,10 @@ Normals estimate_normals(const cv::Mat& disparity, const PoiGraph& g, const cv::
   const double offset = Q.at<double>(3, 3) / Q.at<double>(3, 2);  // Middlebury: doffs
 
   Normals r;
-  r.normals = cv::Mat(h, w, CV_32FC3, cv::Scalar::all(0));
-  r.disparity = cv::Mat(h, w, CV_32FC1, cv::Scalar::all(std::numeric_limits<float>::quiet_NaN()));
+  // Filled row by row below (outside the POI: a zero normal, NaN disparity): a
+  // whole-image fill first would write both images to memory twice.
+  r.normals.create(h, w, CV_32FC3);
+  r.disparity.create(h, w, CV_32FC1);
 
   // Row pass: per pixel, sums over its row run of 1, x, x^2, d, x d (x = u' - u); then
   // lifted to the column pass's channels, with y = v' - v moments: the row sums and
@@ -120,6 +122,8 @@ Normals estimate_normals(const cv::Mat& disparity, const PoiGraph& g, const cv::
     fit_planes(m, stride, row.v, k, us.data(), sums.data(), out.data());
     auto* nrm = r.normals.ptr<cv::Vec3f>(row.v);
     auto* disp = r.disparity.ptr<float>(row.v);
+    std::fill(nrm, nrm + w, cv::Vec3f(0, 0, 0));
+    std::fill(disp, disp + w, std::numeric_limits<float>::quiet_NaN());
     const float* d = disparity.ptr<float>(row.v);
     for (size_t i = 0; i < m; ++i) {
       const int u = row.u[i];

@@ -84,7 +84,9 @@ inline void reach_step(int w, int n, const uint8_t* __restrict links, const uint
 // sums of those rows are kept in a ring 2n + 2 rows deep, enough for every window of
 // the row being emitted, so memory is O(w K n) instead of O(w h K) and every pass reads
 // memory in order. Channel-major rows let the caller gather a row's sums channel by
-// channel (contiguous stores). emit_row(r) gets each row with POI pixels (WindowRow).
+// channel (contiguous stores). emit_row(r) gets every row, in order (WindowRow; size 0
+// where the row has no POI pixel), so that callers can fill whole output rows while
+// they are in cache.
 template <int K, class RowValues, class EmitRow>
 void for_each_window_row(const PoiGraph& g, int n, RowValues&& row_values, EmitRow&& emit_row) {
   const int w = g.width(), h = g.height();
@@ -130,7 +132,7 @@ void for_each_window_row(const PoiGraph& g, int n, RowValues&& row_values, EmitR
       his[m] = near[static_cast<size_t>(n + down[u] + 1)] + u;
       m += in[u] != 0;
     }
-    if (m) emit_row(WindowRow{v, m, us.data(), los.data(), his.data(), static_cast<size_t>(w)});
+    emit_row(WindowRow{v, m, us.data(), los.data(), his.data(), static_cast<size_t>(w)});
   }
 }
 

@@ -3,6 +3,7 @@
 // sampler changes, and the streaming runner reproducing the serial one bit for bit.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <chrono>
 #include <condition_variable>
 #include <cstring>
@@ -153,12 +154,18 @@ TEST(StreamingRunner, ThreadsCarryTheirStageNames) {
     }
     return n;
   };
-  ASSERT_TRUE(eventually([&] { return names().count("sampler") == 1; }));
+  const std::vector<std::string> want{"surface0", "surface1", "sampler", "sink"};
+  // The threads name themselves as they start.
+  const auto all_named = [&] {
+    const auto n = names();
+    return std::all_of(want.begin(), want.end(), [&](const std::string& w) { return n.count(w) == 1; });
+  };
+  EXPECT_TRUE(eventually(all_named));
   const auto n = names();
-  for (const char* want : {"surface0", "surface1", "sampler", "sink"}) EXPECT_EQ(n.count(want), 1u) << want;
+  for (const auto& w : want) EXPECT_EQ(n.count(w), 1u) << w;
   std::vector<std::string> threads;
   for (const auto& t : r.stats().threads) threads.push_back(t.name);
-  EXPECT_EQ(threads, (std::vector<std::string>{"surface0", "surface1", "sampler", "sink"}));
+  EXPECT_EQ(threads, want);
   r.stop();
 }
 

@@ -45,8 +45,8 @@ std::array<uint8_t, 256> crossing_table() {
   return t;
 }
 
-// Calls f(r) for every row with POI pixels, r (window_sum.hpp) holding 6 channels of
-// T = sum N N^T over each pixel's cut-aware window: xx xy xz yy yz zz.
+// Calls f(r) for every row, r (window_sum.hpp) holding for its POI pixels 6 channels
+// of T = sum N N^T over each pixel's cut-aware window: xx xy xz yy yz zz.
 template <class F>
 void for_each_tensor_row(const cv::Mat& normals, const PoiGraph& g, int n, F&& f) {
   const int w = g.width();

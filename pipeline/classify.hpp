@@ -56,8 +56,8 @@ struct WindowRow;
 
 // tensor_eigenvalues for many tensors at once (a row of pixels), vectorised: add()
 // each tensor (6 channels xx xy xz yy yz zz) with its column, or assign() a row's
-// window sums (window_sum.hpp) at once; solve(), read l1 l2 l3 (the first size()
-// entries; the arrays keep their length across clear()).
+// window sums (window_sum.hpp) at once, which replaces what the batch held; solve(),
+// read l1 l2 l3 (the first size() entries).
 struct TensorBatch {
   std::vector<int> u;
   std::array<std::vector<float>, 6> m;
@@ -65,7 +65,6 @@ struct TensorBatch {
   void add(int pixel_u, const float* t);
   void assign(const WindowRow& row);
   void solve();
-  void clear() { n_ = 0; }
   size_t size() const { return n_; }
 
  private:

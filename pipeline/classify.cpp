@@ -216,7 +216,7 @@ STIPPLE_AVX2_CLONE void eigenvalues_fixed_steps(size_t n, const float* __restric
 
 }  // namespace
 
-void TensorBatch::assign(const WindowRow& r) {
+STIPPLE_AVX2_CLONE void TensorBatch::assign(const WindowRow& r) {
   const size_t n = r.size;
   if (u.size() < n) {  // grown rarely: a row's batch is reused for the next
     u.resize(n);
@@ -329,7 +329,8 @@ void prune_spurs(cv::Mat& s, int length) {
   }
 }
 
-Classification classify_pixels(const cv::Mat& normals, const PoiGraph& g, const ClassifyOptions& o) {
+// Cloned for AVX2 (simd.hpp) as a whole: the window sums' row loops inline here.
+STIPPLE_AVX2_CLONE Classification classify_pixels(const cv::Mat& normals, const PoiGraph& g, const ClassifyOptions& o) {
   CV_CheckTypeEQ(normals.type(), CV_32FC3, "normals");
   CV_CheckEQ(normals.cols, g.width(), "");
   CV_CheckEQ(normals.rows, g.height(), "");

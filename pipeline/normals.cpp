@@ -62,7 +62,9 @@ STIPPLE_AVX2_CLONE void fit_planes(size_t n, size_t stride, int row, const Plane
 
 }  // namespace
 
-Normals estimate_normals(const cv::Mat& disparity, const PoiGraph& g, const cv::Mat& Q, const NormalsOptions& o) {
+// Cloned for AVX2 (simd.hpp) as a whole: the window sums' row loops inline here.
+STIPPLE_AVX2_CLONE Normals estimate_normals(const cv::Mat& disparity, const PoiGraph& g, const cv::Mat& Q,
+                                            const NormalsOptions& o) {
   CV_CheckTypeEQ(disparity.type(), CV_32FC1, "disparity px");
   CV_CheckTypeEQ(Q.type(), CV_64FC1, "Q");
   CV_CheckEQ(disparity.cols, g.width(), "");

@@ -17,6 +17,7 @@
 #include <fstream>
 #include <iostream>
 #include <nlohmann/json.hpp>
+#include <numeric>
 #include <thread>
 #include <zmq.hpp>
 
@@ -26,6 +27,7 @@
 #include "drivers/capture.hpp"
 #include "pipeline/match.hpp"
 #include "pipeline/rectify.hpp"
+#include "tools/median.hpp"
 
 namespace stipple::tools {
 namespace {
@@ -74,10 +76,18 @@ class Daemon {
     return 0;
   }
   bool alive() const { return pid_ > 0 && waitpid(pid_, nullptr, WNOHANG) == 0; }
+  // The whole process held (SIGSTOP) while the bench measures something else alone.
+  void pause() const {
+    if (pid_ > 0) kill(pid_, SIGSTOP);
+  }
+  void resume() const {
+    if (pid_ > 0) kill(pid_, SIGCONT);
+  }
   // SIGTERM, then SIGKILL after 5 s; the exit code (128 + signal when killed).
   int stop() {
     if (pid_ <= 0) return status_;
     kill(pid_, SIGTERM);
+    resume();  // a paused process acts on SIGTERM only once it runs
     int st = 0;
     for (int i = 0; i < 500; ++i) {
       if (waitpid(pid_, &st, WNOHANG) == pid_) {
@@ -227,55 +237,97 @@ int run_daemon_bench(const DaemonBenchOptions& o) {
   // as in the daemon). The streaming runner overlaps every other stage with it, so the
   // daemon should come close. Also shown: the matcher on as many streams as the
   // runner has surface workers (what matching alone could do with every core).
-  // This machine's speed drifts by tens of percent within minutes, so the matcher is
-  // measured before and after the daemon and the ratio taken against their mean.
+  // A machine's speed can drift by tens of percent within a minute (a VM, thermal
+  // limits), so the two are measured in turns: rounds of the matcher alone with the
+  // daemon paused (SIGSTOP), then the daemon; each round's ratio is taken against the
+  // matcher just before and just after it, and the median round is reported.
   const int workers = static_cast<int>(std::clamp(std::thread::hardware_concurrency(), 1u, 2u));
-  std::cout << fmt::format("matcher alone (rectify + SGBM, one stream) on {} for {:.0f} s ...\n", o.capture,
-                           o.seconds / 2)
-            << std::flush;
-  const double matcher_before = matcher_fps(cap, 1, o.seconds / 2);
-  const double matcher_all = workers > 1 ? matcher_fps(cap, workers, o.seconds / 2) : matcher_before;
-  std::cout << fmt::format("matcher alone: {:.2f} captures/s in one stream, {:.2f} in {} streams\n", matcher_before,
-                           matcher_all, workers)
-            << std::flush;
-
+  const int rounds = std::max(1, o.rounds);
+  const double phase = o.seconds / rounds;
+  const auto dur = [](double sec) {
+    return std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(sec));
+  };
   Run run;
   start(run, o);
-  std::cout << fmt::format("stippled --replay --loop --pace fast, N = {}: warm-up {:.0f} s, then {:.0f} s ...\n",
-                           o.budget, o.warmup_s, o.seconds)
+  std::cout << fmt::format(
+                   "stippled --replay {} --loop --pace fast, N = {}: warm-up {:.0f} s, then {} rounds of the matcher "
+                   "alone (rectify + SGBM, one stream, then {} streams; stippled paused) and stippled, {:.0f} s "
+                   "each ...\n",
+                   o.capture, o.budget, o.warmup_s, rounds, workers, phase)
             << std::flush;
-  run.sub->pump(Clock::now() + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(o.warmup_s)));
-  const uint64_t c0 = run.sub->clouds;
-  const auto t0 = Clock::now();
-  run.sub->pump(t0 + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(o.seconds)));
-  const double elapsed = seconds_since(t0);
-  const uint64_t clouds = run.sub->clouds - c0;
+  run.sub->pump(Clock::now() + dur(o.warmup_s));
+  std::vector<double> one, all, daemon;  // captures/s and clouds/s by round
+  uint64_t counted = 0;
+  const auto matchers = [&] {
+    run.daemon->pause();
+    one.push_back(matcher_fps(cap, 1, phase));
+    all.push_back(workers > 1 ? matcher_fps(cap, workers, phase) : one.back());
+    run.daemon->resume();
+    run.sub->pump(Clock::now() + dur(1.0));  // the daemon's threads back at work
+  };
+  for (int r = 0; r < rounds; ++r) {
+    matchers();
+    const uint64_t c0 = run.sub->clouds;
+    const auto t0 = Clock::now();
+    run.sub->pump(t0 + dur(phase));
+    counted += run.sub->clouds - c0;
+    daemon.push_back(static_cast<double>(run.sub->clouds - c0) / seconds_since(t0));
+  }
+  matchers();
+  // The latency window (the daemon's last 256 captures) must not hold a capture that
+  // was in flight while the daemon was paused: run on until it has turned over.
+  const uint64_t c_last = run.sub->clouds;
+  const auto t_last = Clock::now();
+  const double tail_s = std::min(60.0, 2 * o.seconds);
+  while (run.sub->clouds - c_last < 300 && seconds_since(t_last) < tail_s) run.sub->pump(Clock::now() + dur(1.0));
   const int exit_code = run.daemon->stop();
-  if (clouds == 0 || !run.sub->have_status)
+  if (counted == 0 || !run.sub->have_status)
     throw std::runtime_error("stipple bench --daemon: no clouds or no status from stippled; its log:\n" +
                              run.daemon->log_tail());
-  const double daemon = static_cast<double>(clouds) / elapsed;
-  const double matcher_after = matcher_fps(cap, 1, o.seconds / 2);
-  const double matcher = (matcher_before + matcher_after) / 2;
-  std::cout << fmt::format("matcher alone again: {:.2f} captures/s in one stream; mean {:.2f}\n", matcher_after,
-                           matcher)
-            << std::flush;
+
+  std::vector<double> ratio, ratio_all, drift;
+  nlohmann::json rounds_json = nlohmann::json::array();
+  std::cout << fmt::format("{:>5} {:>22} {:>22} {:>9} {:>7} {:>10} {:>7}\n", "round", "matcher 1 stream, /s",
+                           fmt::format("matcher {} streams, /s", workers), "daemon/s", "ratio",
+                           fmt::format("vs {} str.", workers), "drift");
+  for (int r = 0; r < rounds; ++r) {
+    const auto k = static_cast<size_t>(r);
+    const double m = (one[k] + one[k + 1]) / 2, m_all = (all[k] + all[k + 1]) / 2;
+    ratio.push_back(daemon[k] / m);
+    ratio_all.push_back(daemon[k] / m_all);
+    drift.push_back(std::abs(one[k + 1] - one[k]) / m);
+    std::cout << fmt::format(
+        "{:>5} {:>10.2f} -> {:>8.2f} {:>10.2f} -> {:>8.2f} {:>9.2f} {:>6.2f}x {:>9.2f}x {:>6.0f}%\n", r + 1, one[k],
+        one[k + 1], all[k], all[k + 1], daemon[k], ratio.back(), ratio_all.back(), 100 * drift.back());
+    rounds_json.push_back({{"matcher_fps_before", one[k]},
+                           {"matcher_fps_after", one[k + 1]},
+                           {"matcher_all_streams_fps_before", all[k]},
+                           {"matcher_all_streams_fps_after", all[k + 1]},
+                           {"daemon_fps", daemon[k]},
+                           {"ratio", ratio.back()},
+                           {"ratio_all_streams", ratio_all.back()},
+                           {"matcher_drift", drift.back()}});
+  }
+  const auto [lo, hi] = std::minmax_element(ratio.begin(), ratio.end());
+  const auto mean = [](const std::vector<double>& v) {
+    return std::accumulate(v.begin(), v.end(), 0.0) / static_cast<double>(v.size());
+  };
   const auto& st = run.sub->status;
   std::cout << fmt::format(
-                   "daemon {:.2f} clouds/s = {:.2f}x the matcher alone (target >= 0.8x), {:.2f}x the matcher in {} "
-                   "streams; {} clouds, {} short of N; dropped {}; latency while saturated p50 {:.0f} ms, p99 {:.0f} "
-                   "ms (queueing included)\n",
-                   daemon, daemon / matcher, daemon / matcher_all, workers, clouds, run.sub->short_clouds,
-                   counter(st, "dropped"), st.latency_ms.p50, st.latency_ms.p99)
+                   "daemon {:.2f} clouds/s = {:.2f}x the matcher alone (median of {} rounds, {:.2f}-{:.2f}x; target "
+                   ">= 0.8x), {:.2f}x the matcher in {} streams; {} clouds, {} short of N; dropped {}; latency while "
+                   "saturated p50 {:.0f} ms, p99 {:.0f} ms (queueing included)\n",
+                   mean(daemon), median(ratio), rounds, *lo, *hi, median(ratio_all), workers, counted,
+                   run.sub->short_clouds, counter(st, "dropped"), st.latency_ms.p50, st.latency_ms.p99)
             << std::flush;
-  // A machine whose speed drifts (a VM, thermal limits) moves the baseline under the
-  // daemon: say so, with the ratio against each of the two measurements.
-  const double drift = std::abs(matcher_after - matcher_before) / matcher;
-  if (drift > 0.1)
+  // A round whose two matcher measurements differ a lot ran while the machine's speed
+  // changed: say so.
+  const auto drifted = std::count_if(drift.begin(), drift.end(), [](double d) { return d > 0.1; });
+  if (drifted)
     std::cout << fmt::format(
-                     "note: the matcher's rate moved {:.0f} % between its two measurements (the machine's speed "
-                     "changed); against each alone the daemon is {:.2f}x and {:.2f}x: run again for a firm figure\n",
-                     100 * drift, daemon / matcher_before, daemon / matcher_after)
+                     "note: in {} of {} rounds the matcher's rate moved over 10 % from before to after (the machine's "
+                     "speed changed): run again for a firm figure\n",
+                     drifted, rounds)
               << std::flush;
   // Where the time goes: the daemon's per-stage medians (wall time while the stages
   // share the cores, so they add up to more than one capture's period).
@@ -288,7 +340,7 @@ int run_daemon_bench(const DaemonBenchOptions& o) {
   std::cout << "daemon stage medians, ms:" << stages << "\n";
 
   // Latency as an operator sees it: the rig at half the daemon's throughput.
-  const int period_ms = static_cast<int>(std::lround(1000.0 / (0.5 * daemon)));
+  const int period_ms = static_cast<int>(std::lround(1000.0 / (0.5 * mean(daemon))));
   Run paced;
   start(paced, o, period_ms);
   std::cout << fmt::format("stippled at real-time pace, one pair every {} ms, for {:.0f} s ...\n", period_ms,
@@ -304,19 +356,20 @@ int run_daemon_bench(const DaemonBenchOptions& o) {
       ps.latency_ms.p50, ps.latency_ms.p99, ps.latency_ms.count, paced.sub->clouds, paced.sub->short_clouds,
       counter(ps, "dropped"), exit_code, paced_exit);
   if (!o.json.empty())
-    std::ofstream(o.json) << nlohmann::json{{"matcher_fps", matcher},
-                                            {"matcher_fps_before", matcher_before},
-                                            {"matcher_fps_after", matcher_after},
-                                            {"matcher_drift", drift},
-                                            {"matcher_all_streams_fps", matcher_all},
-                                            {"daemon_fps", daemon},
-                                            {"ratio", daemon / matcher},
+    std::ofstream(o.json) << nlohmann::json{{"matcher_fps", mean(one)},
+                                            {"matcher_all_streams_fps", mean(all)},
+                                            {"daemon_fps", mean(daemon)},
+                                            {"ratio", median(ratio)},
+                                            {"ratio_min", *lo},
+                                            {"ratio_max", *hi},
+                                            {"ratio_all_streams", median(ratio_all)},
+                                            {"rounds", rounds_json},
                                             {"saturated_latency_p50_ms", st.latency_ms.p50},
                                             {"saturated_latency_p99_ms", st.latency_ms.p99},
                                             {"paced_period_ms", period_ms},
                                             {"latency_p50_ms", ps.latency_ms.p50},
                                             {"latency_p99_ms", ps.latency_ms.p99},
-                                            {"clouds", clouds},
+                                            {"clouds", counted},
                                             {"short_clouds", run.sub->short_clouds + paced.sub->short_clouds},
                                             {"stages_p50_ms", stages_json},
                                             {"budget", o.budget}}

@@ -11,7 +11,8 @@ struct DaemonBenchOptions {
   std::string stippled;  // the daemon binary; empty: beside this `stipple`, then PATH
   std::string work;      // logs and sockets
   uint64_t budget = 5000;
-  double seconds = 30;   // --daemon: measured time after the warm-up
+  double seconds = 30;   // --daemon: the daemon's measured time after the warm-up, over all rounds
+  int rounds = 5;        // --daemon: turns of the matcher alone and the daemon (the same time each)
   double warmup_s = 10;  // time before measuring (caches, queues and allocator settle)
   double soak_s = 0;     // --soak: total time after the warm-up
   double window_s = 64;  // --soak: one reporting window (256 captures at the default period)
@@ -19,8 +20,9 @@ struct DaemonBenchOptions {
   std::string json;      // rows as JSON
 };
 
-// Replay throughput of the daemon against the matcher alone (rectify + SGBM with as
-// many threads as the streaming runner's surface workers), latency p50/p99.
+// Replay throughput of the daemon against the matcher alone (rectify + SGBM, in one
+// stream and in as many as the streaming runner has surface workers), measured in
+// turns, and latency p50/p99.
 int run_daemon_bench(const DaemonBenchOptions& o);
 // RSS, p99 latency and drops per window over a long looped replay.
 int run_soak(const DaemonBenchOptions& o);

@@ -18,6 +18,7 @@
 #include "tools/bench_daemon.hpp"
 #include "tools/bench_scenes.hpp"
 #include "tools/commands.hpp"
+#include "tools/median.hpp"
 #include "tools/quality.hpp"
 
 namespace stipple::tools {
@@ -56,12 +57,6 @@ double parse_duration(const std::string& text) {
   if (end == 0 || scale < 0 || v <= 0)
     throw InputError("--soak", "bad duration \"" + text + "\" (e.g. 600, 600s, 10m, 1h)");
   return v * scale;
-}
-
-double median(std::vector<double> v) {
-  if (v.empty()) return 0;
-  std::sort(v.begin(), v.end());
-  return v[v.size() / 2];
 }
 
 struct Row {
@@ -317,7 +312,13 @@ void add_bench_command(CLI::App& app, int& exit_code) {
                   "run stippled on a looped replay this long (600, 10m, 1h): RSS, p99, drops per window");
   cmd->add_option("--capture", d.capture, "--daemon/--soak: capture replayed")->capture_default_str();
   cmd->add_option("--budget", d.budget, "--daemon/--soak: samples per cloud")->capture_default_str();
-  cmd->add_option("--seconds", d.seconds, "--daemon: measured seconds")->capture_default_str();
+  cmd->add_option("--seconds", d.seconds, "--daemon: the daemon's measured seconds, over all rounds")
+      ->capture_default_str();
+  cmd->add_option("--rounds", d.rounds,
+                  "--daemon: turns of the matcher alone (the daemon paused) and the daemon; the median round's ratio "
+                  "is reported")
+      ->check(CLI::Range(1, 100))
+      ->capture_default_str();
   cmd->add_option("--warmup", d.warmup_s, "--daemon/--soak: seconds before measuring")->capture_default_str();
   cmd->add_option("--window", d.window_s, "--soak: seconds per reporting window")->capture_default_str();
   cmd->add_option("--period", d.period_ms, "--soak: ms between pairs (0: as fast as stippled goes)")

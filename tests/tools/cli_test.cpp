@@ -52,6 +52,32 @@ TEST(Cli, BadInputExitsTwoWithOneLine) {
   EXPECT_EQ(err, "stipple: " + (tmp / "nocap").string() + ": capture directory does not exist\n");
 }
 
+// A short run of the daemon bench: the daemon is paused while the matcher runs alone
+// and resumed for its turn, every round is reported, and both daemons exit cleanly.
+TEST(Cli, BenchDaemonMeasuresInTurns) {
+  test::TempDir tmp;
+  std::string out, err;
+  const auto json = tmp / "bench.json";
+  ASSERT_EQ(test::run(kStipple,
+                      {"bench", "--daemon", "--capture", (test::data_dir() / "captures" / "adirondack").string(),
+                       "--budget", "300", "--seconds", "2", "--rounds", "2", "--warmup", "0.5", "--stippled", kStippled,
+                       "--work", tmp.path().string(), "--json", json.string()},
+                      &out, &err),
+            0)
+      << out << err;
+  const auto j = nlohmann::json::parse(test::read_text(json));
+  ASSERT_EQ(j.at("rounds").size(), 2u) << j.dump(2);
+  for (const auto& r : j.at("rounds")) {
+    EXPECT_GT(r.at("matcher_fps_before").get<double>(), 0);
+    EXPECT_GT(r.at("matcher_fps_after").get<double>(), 0);
+    EXPECT_GT(r.at("daemon_fps").get<double>(), 0) << "the daemon did not run again after its pause";
+  }
+  EXPECT_GT(j.at("ratio").get<double>(), 0);
+  EXPECT_EQ(j.at("short_clouds").get<int>(), 0);
+  EXPECT_GT(j.at("latency_p50_ms").get<double>(), 0);
+  EXPECT_NE(out.find("round"), std::string::npos) << out;
+}
+
 TEST(Cli, SampleWritesPlyAndStats) {
   test::TempDir tmp;
   std::string out, err;

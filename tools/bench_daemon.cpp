@@ -280,6 +280,7 @@ int run_daemon_bench(const DaemonBenchOptions& o) {
   const auto t_last = Clock::now();
   const double tail_s = std::min(60.0, 2 * o.seconds);
   while (run.sub->clouds - c_last < 300 && seconds_since(t_last) < tail_s) run.sub->pump(Clock::now() + dur(1.0));
+  const bool window_clean = run.sub->clouds - c_last >= 300;
   const int exit_code = run.daemon->stop();
   if (counted == 0 || !run.sub->have_status)
     throw std::runtime_error("stipple bench --daemon: no clouds or no status from stippled; its log:\n" +
@@ -320,6 +321,9 @@ int run_daemon_bench(const DaemonBenchOptions& o) {
                    mean(daemon), median(ratio), rounds, *lo, *hi, median(ratio_all), workers, counted,
                    run.sub->short_clouds, counter(st, "dropped"), st.latency_ms.p50, st.latency_ms.p99)
             << std::flush;
+  if (!window_clean)
+    std::cout << "note: the saturated latency's window still holds captures that were in flight during a pause "
+                 "(too few clouds since the last one); it overstates the latency\n";
   // A round whose two matcher measurements differ a lot ran while the machine's speed
   // changed: say so.
   const auto drifted = std::count_if(drift.begin(), drift.end(), [](double d) { return d > 0.1; });

@@ -123,7 +123,7 @@ class Subscriber {
     sub_.set(zmq::sockopt::rcvtimeo, 200);
     sub_.connect(endpoint);
   }
-  // Receives until `until`; false if nothing at all came for `silence`.
+  // Receives until `until`.
   void pump(Clock::time_point until) {
     while (Clock::now() < until) {
       std::vector<zmq::message_t> parts;
@@ -350,10 +350,17 @@ int run_daemon_bench(const DaemonBenchOptions& o) {
   std::cout << fmt::format("stippled at real-time pace, one pair every {} ms, for {:.0f} s ...\n", period_ms,
                            o.warmup_s + o.seconds)
             << std::flush;
-  paced.sub->pump(Clock::now() +
-                  std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(o.warmup_s + o.seconds)));
-  const int paced_exit = paced.daemon->stop();
+  paced.sub->pump(Clock::now() + dur(o.warmup_s + o.seconds));
+  // A loaded machine (or a short --seconds) may not have published a status that
+  // holds a latency yet: wait for a few measured captures, up to a minute.
   const auto& ps = paced.sub->status;
+  const auto t_paced = Clock::now();
+  while (ps.latency_ms.count < 5 && seconds_since(t_paced) < 60) paced.sub->pump(Clock::now() + dur(1.0));
+  const int paced_exit = paced.daemon->stop();
+  if (ps.latency_ms.count == 0)
+    throw std::runtime_error(
+        "stipple bench --daemon: stippled at real-time pace reported no latency within a minute; its log:\n" +
+        paced.daemon->log_tail());
   std::cout << fmt::format(
       "latency (host arrival -> published) p50 {:.0f} ms, p99 {:.0f} ms over the last {} captures; "
       "{} clouds, {} short of N; dropped {}; stippled exit {}/{}\n",

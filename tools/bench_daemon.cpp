@@ -196,6 +196,10 @@ uint64_t counter(const wire::StatusReport& s, const std::string& key) {
   return it == s.counters.end() ? 0 : it->second;
 }
 
+// Each rate counts at least this many captures (or clouds), measuring on past its
+// time if need be.
+constexpr uint64_t kMinCounted = 2;
+
 // The matcher alone on the capture's pairs: rectify + SGBM, `threads` at once.
 double matcher_fps(const drivers::Capture& cap, int threads, double seconds) {
   std::vector<FramePair> pairs;
@@ -223,6 +227,10 @@ double matcher_fps(const drivers::Capture& cap, int threads, double seconds) {
   const auto t0 = Clock::now();
   measuring = true;
   std::this_thread::sleep_for(std::chrono::duration<double>(seconds));
+  // A loaded machine (a sanitizer build, a short phase) may not finish one capture in
+  // time: go on until two, so that the rate is a measurement and not 0.
+  while (done < kMinCounted && seconds_since(t0) < 10 * seconds)
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
   over = true;
   const double elapsed = seconds_since(t0);
   for (auto& w : workers) w.join();
@@ -270,6 +278,8 @@ int run_daemon_bench(const DaemonBenchOptions& o) {
     const uint64_t c0 = run.sub->clouds;
     const auto t0 = Clock::now();
     run.sub->pump(t0 + dur(phase));
+    while (run.sub->clouds - c0 < kMinCounted && seconds_since(t0) < 10 * phase)  // as in matcher_fps
+      run.sub->pump(Clock::now() + dur(0.2));
     counted += run.sub->clouds - c0;
     daemon.push_back(static_cast<double>(run.sub->clouds - c0) / seconds_since(t0));
   }

@@ -343,6 +343,13 @@ int run_daemon_bench(const DaemonBenchOptions& o) {
                      "speed changed): run again for a firm figure\n",
                      drifted, rounds)
               << std::flush;
+  // The rounds to trust most: the matcher held within 5 % from before to after.
+  std::vector<double> steady;
+  for (size_t k = 0; k < drift.size(); ++k)
+    if (drift[k] <= 0.05) steady.push_back(ratio[k]);
+  if (!steady.empty())
+    std::cout << fmt::format("steady rounds (the matcher within 5 % before and after): {} of {}, median {:.2f}x\n",
+                             steady.size(), rounds, median(steady));
   // Where the time goes: the daemon's per-stage medians (wall time while the stages
   // share the cores, so they add up to more than one capture's period).
   std::string stages;
@@ -384,6 +391,9 @@ int run_daemon_bench(const DaemonBenchOptions& o) {
                                             {"ratio_min", *lo},
                                             {"ratio_max", *hi},
                                             {"ratio_all_streams", median(ratio_all)},
+                                            {"steady_rounds", steady.size()},
+                                            {"ratio_steady",
+                                             steady.empty() ? nlohmann::json() : nlohmann::json(median(steady))},
                                             {"rounds", rounds_json},
                                             {"saturated_latency_p50_ms", st.latency_ms.p50},
                                             {"saturated_latency_p99_ms", st.latency_ms.p99},

@@ -73,6 +73,8 @@ TEST(Cli, BenchDaemonMeasuresInTurns) {
     EXPECT_GT(r.at("daemon_fps").get<double>(), 0) << "the daemon did not run again after its pause";
   }
   EXPECT_GT(j.at("ratio").get<double>(), 0);
+  EXPECT_LE(j.at("steady_rounds").get<int>(), 2);
+  EXPECT_EQ(j.at("ratio_steady").is_null(), j.at("steady_rounds").get<int>() == 0) << j.dump(2);
   EXPECT_EQ(j.at("short_clouds").get<int>(), 0);
   EXPECT_GT(j.at("latency_p50_ms").get<double>(), 0);
   EXPECT_NE(out.find("round"), std::string::npos) << out;

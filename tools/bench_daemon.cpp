@@ -273,8 +273,35 @@ int run_daemon_bench(const DaemonBenchOptions& o) {
     run.daemon->resume();
     run.sub->pump(Clock::now() + dur(1.0));  // the daemon's threads back at work
   };
+  std::vector<double> ratio, ratio_all, drift;
+  nlohmann::json rounds_json = nlohmann::json::array();
+  std::cout << fmt::format("{:>5} {:>22} {:>22} {:>9} {:>7} {:>10} {:>7}\n", "round", "matcher 1 stream, /s",
+                           fmt::format("matcher {} streams, /s", workers), "daemon/s", "ratio",
+                           fmt::format("vs {} str.", workers), "drift")
+            << std::flush;
+  // Round k's row, once the matcher after it is measured: a line of progress a round.
+  const auto report = [&](size_t k) {
+    const double m = (one[k] + one[k + 1]) / 2, m_all = (all[k] + all[k + 1]) / 2;
+    ratio.push_back(daemon[k] / m);
+    ratio_all.push_back(daemon[k] / m_all);
+    drift.push_back(std::abs(one[k + 1] - one[k]) / m);
+    std::cout << fmt::format(
+                     "{:>5} {:>10.2f} -> {:>8.2f} {:>10.2f} -> {:>8.2f} {:>9.2f} {:>6.2f}x {:>9.2f}x {:>6.0f}%\n",
+                     k + 1, one[k], one[k + 1], all[k], all[k + 1], daemon[k], ratio.back(), ratio_all.back(),
+                     100 * drift.back())
+              << std::flush;
+    rounds_json.push_back({{"matcher_fps_before", one[k]},
+                           {"matcher_fps_after", one[k + 1]},
+                           {"matcher_all_streams_fps_before", all[k]},
+                           {"matcher_all_streams_fps_after", all[k + 1]},
+                           {"daemon_fps", daemon[k]},
+                           {"ratio", ratio.back()},
+                           {"ratio_all_streams", ratio_all.back()},
+                           {"matcher_drift", drift.back()}});
+  };
   for (int r = 0; r < rounds; ++r) {
     matchers();
+    if (r > 0) report(static_cast<size_t>(r - 1));
     const uint64_t c0 = run.sub->clouds;
     const auto t0 = Clock::now();
     run.sub->pump(t0 + dur(phase));
@@ -284,6 +311,7 @@ int run_daemon_bench(const DaemonBenchOptions& o) {
     daemon.push_back(static_cast<double>(run.sub->clouds - c0) / seconds_since(t0));
   }
   matchers();
+  report(static_cast<size_t>(rounds - 1));
   // The latency window (the daemon's last 256 captures) must not hold a capture that
   // was in flight while the daemon was paused: run on until it has turned over.
   const uint64_t c_last = run.sub->clouds;
@@ -296,29 +324,6 @@ int run_daemon_bench(const DaemonBenchOptions& o) {
     throw std::runtime_error("stipple bench --daemon: no clouds or no status from stippled; its log:\n" +
                              run.daemon->log_tail());
 
-  std::vector<double> ratio, ratio_all, drift;
-  nlohmann::json rounds_json = nlohmann::json::array();
-  std::cout << fmt::format("{:>5} {:>22} {:>22} {:>9} {:>7} {:>10} {:>7}\n", "round", "matcher 1 stream, /s",
-                           fmt::format("matcher {} streams, /s", workers), "daemon/s", "ratio",
-                           fmt::format("vs {} str.", workers), "drift");
-  for (int r = 0; r < rounds; ++r) {
-    const auto k = static_cast<size_t>(r);
-    const double m = (one[k] + one[k + 1]) / 2, m_all = (all[k] + all[k + 1]) / 2;
-    ratio.push_back(daemon[k] / m);
-    ratio_all.push_back(daemon[k] / m_all);
-    drift.push_back(std::abs(one[k + 1] - one[k]) / m);
-    std::cout << fmt::format(
-        "{:>5} {:>10.2f} -> {:>8.2f} {:>10.2f} -> {:>8.2f} {:>9.2f} {:>6.2f}x {:>9.2f}x {:>6.0f}%\n", r + 1, one[k],
-        one[k + 1], all[k], all[k + 1], daemon[k], ratio.back(), ratio_all.back(), 100 * drift.back());
-    rounds_json.push_back({{"matcher_fps_before", one[k]},
-                           {"matcher_fps_after", one[k + 1]},
-                           {"matcher_all_streams_fps_before", all[k]},
-                           {"matcher_all_streams_fps_after", all[k + 1]},
-                           {"daemon_fps", daemon[k]},
-                           {"ratio", ratio.back()},
-                           {"ratio_all_streams", ratio_all.back()},
-                           {"matcher_drift", drift.back()}});
-  }
   const auto [lo, hi] = std::minmax_element(ratio.begin(), ratio.end());
   const auto mean = [](const std::vector<double>& v) {
     return std::accumulate(v.begin(), v.end(), 0.0) / static_cast<double>(v.size());

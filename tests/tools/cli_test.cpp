@@ -73,6 +73,9 @@ TEST(Cli, BenchDaemonMeasuresInTurns) {
     EXPECT_GT(r.at("daemon_fps").get<double>(), 0) << "the daemon did not run again after its pause";
   }
   EXPECT_GT(j.at("ratio").get<double>(), 0);
+  // Of two rounds the median is their mean, not the better one.
+  const double r0 = j["rounds"][0].at("ratio").get<double>(), r1 = j["rounds"][1].at("ratio").get<double>();
+  EXPECT_NEAR(j.at("ratio").get<double>(), (r0 + r1) / 2, 1e-9) << j.dump(2);
   EXPECT_LE(j.at("steady_rounds").get<int>(), 2);
   EXPECT_EQ(j.at("ratio_steady").is_null(), j.at("steady_rounds").get<int>() == 0) << j.dump(2);
   EXPECT_EQ(j.at("short_clouds").get<int>(), 0);

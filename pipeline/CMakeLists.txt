@@ -17,11 +17,12 @@ add_library(stipple_pipeline STATIC
   sampler.cpp
   pipeline.cpp
   runner.cpp
+  opencv_threads.cpp
   streaming_runner.cpp)
 add_library(stipple::pipeline ALIAS stipple_pipeline)
 target_link_libraries(stipple_pipeline
   PUBLIC stipple::types opencv_core
-  PRIVATE opencv_imgproc opencv_calib3d opencv_ximgproc Eigen3::Eigen spdlog::spdlog Threads::Threads)
+  PRIVATE opencv_imgproc opencv_calib3d opencv_ximgproc TBB::tbb Eigen3::Eigen spdlog::spdlog Threads::Threads)
 stipple_set_warnings(stipple_pipeline)
 # The batched loops (TensorBatch's eigenvalues, the normals' plane fits, edge lengths, points) vectorise only if sqrt need not set
 # errno and a division may be evaluated before the select that discards it. Neither

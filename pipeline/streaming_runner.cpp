@@ -10,6 +10,7 @@
 #include <thread>
 
 #include "common/log/thread_name.hpp"
+#include "pipeline/opencv_threads.hpp"
 
 namespace stipple::pipeline {
 namespace {
@@ -25,11 +26,14 @@ struct Beat {
   std::atomic<bool> busy{false};
 };
 
-// A finished surface, or a marker that building it failed (the sampler still has to
-// step over its ticket to keep capture order).
+// A finished surface with the cloud its worker sampled, or a marker that building or
+// sampling it failed (the sampler still has to step over its ticket to keep capture
+// order).
 struct ReadySurface {
   CaptureInfo info;
   std::optional<Surface> surface;
+  std::optional<SampleCloud> cloud;
+  uint64_t generation = 0;  // of the sampler settings the cloud was sampled with
   StageTimes times;
 };
 
@@ -49,6 +53,10 @@ struct StreamingRunner::Impl {
     options.cloud_queue_depth = std::max<size_t>(1, options.cloud_queue_depth);
     if (options.surface_workers <= 0)
       options.surface_workers = static_cast<int>(std::clamp(std::thread::hardware_concurrency(), 1u, 2u));
+    // Several workers fill the cores themselves: while others are busy, a worker runs
+    // OpenCV's loops on its own thread (opencv_threads.hpp).
+    if (options.surface_workers > 1) install_per_thread_opencv_backend();
+    worker_cancel.assign(static_cast<size_t>(options.surface_workers), nullptr);
     beats = std::vector<Beat>(static_cast<size_t>(options.surface_workers) + 2);
     for (int i = 0; i < options.surface_workers; ++i)
       beats[static_cast<size_t>(i)].name = "surface" + std::to_string(i);
@@ -56,7 +64,7 @@ struct StreamingRunner::Impl {
     beats.back().name = "sink";
     for (auto& b : beats) b.last_ns = now_ns();
     for (int i = 0; i < options.surface_workers; ++i)
-      threads.emplace_back([this, i] { surface_loop(named(beats[static_cast<size_t>(i)])); });
+      threads.emplace_back([this, i] { surface_loop(static_cast<size_t>(i), named(beats[static_cast<size_t>(i)])); });
     threads.emplace_back([this] { sampler_loop(named(beats[beats.size() - 2])); });
     threads.emplace_back([this] { sink_loop(named(beats.back())); });
   }
@@ -77,7 +85,10 @@ struct StreamingRunner::Impl {
     for (const auto& [k, ms] : times) stage_ms.try_emplace(k).first->second.add(ms);
   }
 
-  void surface_loop(Beat& b) {
+  // Builds a surface and samples it at once, on the same thread: its data are still in
+  // this core's caches, and the workers alone keep the cores busy (the sampler thread
+  // only restores capture order, and samples again after a settings change).
+  void surface_loop(size_t worker, Beat& b) {
     std::unique_lock lock(mutex);
     for (;;) {
       beat(b, false);
@@ -88,19 +99,26 @@ struct StreamingRunner::Impl {
       input.pop_front();
       const uint64_t ticket = next_ticket++;
       ++workers_busy;
+      // Alone in flight, the capture may use OpenCV's thread pool (latency); with other
+      // captures in flight or waiting, the cores are busy anyway.
+      const bool serial = workers_busy > 1 || !input.empty();
       cv.notify_all();  // room for a blocked submit()
       lock.unlock();
 
       beat(b, true);
       ReadySurface r;
       r.info = {pair.capture_id, pair.timestamp_ns, pair.clock, pair.host_arrival_ns};
-      try {
-        r.surface = stages.surface(pair, &r.times);
-      } catch (const std::exception& e) {
-        // A broken capture must not stop the stream: log, count (at the sampler), go on.
-        spdlog::error("capture {}: processing failed: {}", pair.capture_id, e.what());
+      {
+        const SerialOpenCv scope(serial);
+        try {
+          r.surface = stages.surface(pair, &r.times);
+        } catch (const std::exception& e) {
+          // A broken capture must not stop the stream: log, count (at the sampler), go on.
+          spdlog::error("capture {}: processing failed: {}", pair.capture_id, e.what());
+        }
+        pair = FramePair{};  // the images are no longer needed: free them outside the lock
+        if (r.surface) sample_here(worker, r);
       }
-      pair = FramePair{};  // the images are no longer needed: free them outside the lock
 
       lock.lock();
       // The ready buffer holds tickets [next_sample_ticket, +surface_queue_depth).
@@ -121,6 +139,30 @@ struct StreamingRunner::Impl {
     }
   }
 
+  // The worker's sampling of r, with the settings of the moment, cancellable by
+  // set_sampler() and stop() like the sampler thread's.
+  void sample_here(size_t worker, ReadySurface& r) {
+    CancelToken token;
+    SamplerOptions settings;
+    {
+      std::lock_guard lock(mutex);
+      if (stopping) return;
+      settings = sampler;
+      r.generation = generation;
+      worker_cancel[worker] = &token;
+    }
+    const auto t0 = SteadyClock::now();
+    try {
+      r.cloud = stages.sample(*r.surface, r.info.capture_id, settings, &token);
+      r.times["sample"] = Ms(SteadyClock::now() - t0).count();
+    } catch (const std::exception& e) {
+      spdlog::error("capture {}: sampling failed: {}", r.info.capture_id, e.what());
+      r.surface.reset();  // counted as failed at the sampler
+    }
+    std::lock_guard lock(mutex);
+    worker_cancel[worker] = nullptr;
+  }
+
   void sampler_loop(Beat& b) {
     std::unique_lock lock(mutex);
     for (;;) {
@@ -139,23 +181,31 @@ struct StreamingRunner::Impl {
         sampling = false;
         continue;
       }
+      // The worker's cloud, unless the settings changed since it was sampled.
+      std::optional<SampleCloud> cloud;
+      uint64_t sampled_generation = r.generation;
+      if (r.cloud && r.generation == generation)
+        cloud = std::move(r.cloud);
+      else if (r.cloud)
+        ++resampled;
       for (;;) {
-        const uint64_t sampled_generation = generation;
-        const SamplerOptions settings = sampler;
-        CancelToken token;
-        sampling_cancel = &token;
-        lock.unlock();
-        beat(b, true);
-        std::optional<SampleCloud> cloud;
-        const auto t0 = SteadyClock::now();
-        try {
-          cloud = stages.sample(*r.surface, r.info.capture_id, settings, &token);
-        } catch (const std::exception& e) {
-          spdlog::error("capture {}: sampling failed: {}", r.info.capture_id, e.what());
+        if (!cloud) {
+          sampled_generation = generation;
+          const SamplerOptions settings = sampler;
+          CancelToken token;
+          sampling_cancel = &token;
+          lock.unlock();
+          beat(b, true);
+          const auto t0 = SteadyClock::now();
+          try {
+            cloud = stages.sample(*r.surface, r.info.capture_id, settings, &token);
+          } catch (const std::exception& e) {
+            spdlog::error("capture {}: sampling failed: {}", r.info.capture_id, e.what());
+          }
+          r.times["sample"] = Ms(SteadyClock::now() - t0).count();
+          lock.lock();
+          sampling_cancel = nullptr;
         }
-        const double sample_ms = Ms(SteadyClock::now() - t0).count();
-        lock.lock();
-        sampling_cancel = nullptr;
         if (!cloud) {
           ++failed;
           break;
@@ -173,9 +223,9 @@ struct StreamingRunner::Impl {
         }
         if (sampled_generation != generation) {
           ++resampled;  // the settings changed while sampling: sample again with the new ones
+          cloud.reset();
           continue;
         }
-        r.times["sample"] = sample_ms;
         cloud->stages_ms = r.times;
         clouds.push_back({r.info, std::move(*cloud), sampled_generation});
         max_clouds = std::max(max_clouds, clouds.size());
@@ -247,7 +297,7 @@ struct StreamingRunner::Impl {
     std::unique_lock lock(mutex);
     sampler = s;
     const uint64_t g = ++generation;
-    if (sampling_cancel) sampling_cancel->cancel();  // the sampler thread samples again
+    cancel_sampling();  // the sampler thread samples again (a worker's cloud too, if sampled before)
     cv.notify_all();
     // Clouds already sampled with the old settings go out first; the sink is quick, and
     // the bound keeps a wedged sink from holding the caller.
@@ -258,13 +308,20 @@ struct StreamingRunner::Impl {
     });
   }
 
+  // Every sampling in flight, the workers' and the sampler thread's (under the lock).
+  void cancel_sampling() {
+    if (sampling_cancel) sampling_cancel->cancel();
+    for (CancelToken* t : worker_cancel)
+      if (t) t->cancel();
+  }
+
   void stop() {
     std::lock_guard once(stop_mutex);
     {
       std::lock_guard lock(mutex);
       if (threads.empty()) return;
       stopping = true;
-      if (sampling_cancel) sampling_cancel->cancel();
+      cancel_sampling();
       // Waiting captures are abandoned, as dropped.
       dropped += input.size();
       input.clear();
@@ -295,7 +352,8 @@ struct StreamingRunner::Impl {
   uint64_t sinking_generation = 0;
   SamplerOptions sampler;
   uint64_t generation = 0;
-  CancelToken* sampling_cancel = nullptr;
+  CancelToken* sampling_cancel = nullptr;   // the sampler thread's sampling in flight
+  std::vector<CancelToken*> worker_cancel;  // each worker's
   size_t max_input = 0, max_ready = 0, max_clouds = 0;
 
   std::atomic<uint64_t> submitted{0}, processed{0}, dropped{0}, failed{0}, cancelled{0}, resampled{0};

@@ -9,12 +9,15 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <mutex>
+#include <opencv2/core/utility.hpp>
 #include <set>
 #include <string>
 #include <thread>
 
 #include "drivers/capture.hpp"
+#include "pipeline/opencv_threads.hpp"
 #include "pipeline/runner.hpp"
 #include "pipeline/streaming_runner.hpp"
 #include "tests/support/test_support.hpp"
@@ -347,6 +350,117 @@ TEST(StreamingRunner, AFailedCaptureIsCountedAndTheStreamGoesOn) {
   r.stop();
   EXPECT_EQ(seen.get_ids(), (std::vector<uint64_t>{0, 1, 3, 4}));
   EXPECT_EQ(r.counters().failed, 1u);
+}
+
+// The threads that took part in an OpenCV parallel loop of `chunks` 1 ms chunks.
+std::set<std::thread::id> loop_threads(int chunks = 32) {
+  std::mutex m;
+  std::set<std::thread::id> ids;
+  cv::parallel_for_(
+      cv::Range(0, chunks),
+      [&](const cv::Range& r) {
+        for (int i = r.start; i < r.end; ++i) {
+          std::this_thread::sleep_for(1ms);
+          std::lock_guard lock(m);
+          ids.insert(std::this_thread::get_id());
+        }
+      },
+      chunks);
+  std::lock_guard lock(m);  // ordered after the pool's writes for the race detector
+  return ids;
+}
+
+// Whether the pool takes part in one of a few loops (its threads may be slow to wake
+// on a loaded machine).
+bool pool_takes_part() {
+  for (int i = 0; i < 20; ++i)
+    if (loop_threads().size() > 1) return true;
+  return false;
+}
+
+TEST(SerialOpenCv, KeepsOpenCvLoopsOnTheCallingThread) {
+  install_per_thread_opencv_backend();
+  if (cv::getNumThreads() < 2) GTEST_SKIP() << "OpenCV runs one thread here: nothing to tell apart";
+  EXPECT_TRUE(pool_takes_part());
+  const std::set<std::thread::id> me{std::this_thread::get_id()};
+  {
+    const SerialOpenCv serial;
+    for (int i = 0; i < 5; ++i) EXPECT_EQ(loop_threads(), me);
+    const SerialOpenCv inner(false);  // an inner scope does not undo an outer one
+    EXPECT_EQ(loop_threads(), me);
+  }
+  EXPECT_TRUE(pool_takes_part()) << "the scope's end gives the pool back";
+}
+
+// A worker with other captures in flight beside it keeps OpenCV's loops on its own
+// thread (the cores are busy anyway); a capture alone may use the pool (latency).
+TEST(StreamingRunner, AWorkerKeepsOpenCvToItselfWhileOtherCapturesAreInFlight) {
+  if (cv::getNumThreads() < 2) GTEST_SKIP() << "OpenCV runs one thread here: nothing to tell apart";
+  std::mutex m;
+  std::map<uint64_t, size_t> threads_of;  // capture -> threads its loop ran on
+  Gate first;
+  std::atomic<bool> first_in{false};
+  StreamingRunnerOptions o;
+  o.surface_workers = 2;
+  o.backpressure = Backpressure::Block;
+  StreamingRunner r(
+      fake_stages([&](uint64_t id) {
+        if (id == 0) {
+          first_in = true;
+          first.wait();  // busy while capture 1 runs
+        }
+        const size_t n = loop_threads().size();
+        std::lock_guard lock(m);
+        threads_of[id] = n;
+      }),
+      [](const CaptureInfo&, SampleCloud&&) {}, o);
+  const auto threads = [&](uint64_t id) {
+    std::lock_guard lock(m);
+    return threads_of.contains(id) ? threads_of[id] : 0;
+  };
+  r.submit(pair_with_id(0));
+  ASSERT_TRUE(eventually([&] { return first_in.load(); }));
+  r.submit(pair_with_id(1));
+  ASSERT_TRUE(eventually([&] { return threads(1) > 0; }));
+  EXPECT_EQ(threads(1), 1u) << "capture 1 ran beside capture 0";
+  first.open();
+  ASSERT_TRUE(eventually([&] { return r.idle(); }));
+  bool pooled = threads(0) > 1;  // taken alone
+  for (uint64_t k = 2; k < 22 && !pooled; ++k) {
+    r.submit(pair_with_id(k));
+    ASSERT_TRUE(eventually([&] { return r.idle(); }));
+    pooled = threads(k) > 1;
+  }
+  EXPECT_TRUE(pooled) << "a capture alone uses OpenCV's pool";
+  r.stop();
+}
+
+// Each worker samples the surface it built (its data still in that core's caches).
+TEST(StreamingRunner, EachWorkerSamplesTheSurfaceItBuilt) {
+  std::mutex m;
+  std::map<uint64_t, std::thread::id> built_by, sampled_by;
+  StreamingRunnerOptions o;
+  o.surface_workers = 2;
+  o.backpressure = Backpressure::Block;
+  StreamingRunner r(
+      fake_stages(
+          [&](uint64_t id) {
+            std::lock_guard lock(m);
+            built_by[id] = std::this_thread::get_id();
+          },
+          [&](uint64_t id, const CancelToken*) {
+            std::lock_guard lock(m);
+            sampled_by[id] = std::this_thread::get_id();
+          }),
+      [](const CaptureInfo&, SampleCloud&&) {}, o);
+  for (uint64_t k = 0; k < 20; ++k) r.submit(pair_with_id(k));
+  ASSERT_TRUE(eventually([&] { return r.idle(); }));
+  r.stop();
+  std::lock_guard lock(m);
+  ASSERT_EQ(built_by.size(), 20u);
+  EXPECT_EQ(sampled_by, built_by);
+  EXPECT_EQ(r.counters().processed, 20u);
+  EXPECT_EQ(r.counters().resampled, 0u);
 }
 
 TEST(StreamingRunner, ReproducesTheSerialRunnerBitForBit) {

@@ -214,6 +214,32 @@ STIPPLE_AVX2_CLONE void eigenvalues_fixed_steps(size_t n, const float* __restric
   }
 }
 
+// The high-curvature test without eigenvalues. As l2 + l3 = c2 - l1, the test
+// (l2 + l3) / l1 >= t is l1 <= x = c2 / (1 + t). For 0 <= t < 1, x lies above l2
+// (<= c2 / 2), so l1 <= x exactly where the characteristic polynomial
+// p(x) = (x - l1)(x - l2)(x - l3) is >= 0. As |p(x)| <= |x - l1| x^2, where
+// |p(x)| > 1e-5 c2 x^2 l1 is over 1e-5 c2 from x, far beyond the float eigenvalues'
+// rounding (about 1e-7 c2): the sign gives the test's answer on them. verdict[i]: 1
+// high curvature, -1 not, 0 too near to call (the caller solves those). No division
+// or square root, unlike the solver: a fifth of its time. Cloned for AVX2 (simd.hpp).
+STIPPLE_AVX2_CLONE void curvature_verdicts(size_t n, const float* __restrict xx, const float* __restrict xy,
+                                           const float* __restrict xz, const float* __restrict yy,
+                                           const float* __restrict yz, const float* __restrict zz, double threshold,
+                                           float* __restrict verdict) {
+  const double shrink = 1 / (1 + threshold);
+  for (size_t i = 0; i < n; ++i) {
+    const double a = xx[i], b = xy[i], c = xz[i], d = yy[i], e = yz[i], f = zz[i];
+    const double c2 = a + d + f;
+    const double c1 = a * d + a * f + d * f - b * b - c * c - e * e;
+    const double c0 = a * (d * f - e * e) - b * (b * f - e * c) + c * (b * e - d * c);
+    const double x = c2 * shrink;
+    const double p = ((x - c2) * x + c1) * x - c0;
+    const double margin = 1e-5 * c2 * x * x;
+    // c2 <= 0: no tensor (l1 = 0), never high curvature.
+    verdict[i] = c2 > 0 ? (p > margin ? 1.0f : (p < -margin ? -1.0f : 0.0f)) : -1.0f;
+  }
+}
+
 }  // namespace
 
 STIPPLE_AVX2_CLONE void TensorBatch::assign(const WindowRow& r) {
@@ -240,17 +266,59 @@ void TensorBatch::add(int pixel_u, const float* t) {
 }
 
 void TensorBatch::solve() {
-  const size_t n = n_;
   for (auto* v : {&l1, &l2, &l3, &late})
-    if (v->size() < n) v->resize(u.size());
+    if (v->size() < n_) v->resize(u.size());
+  solve(0, n_);
+}
+
+// Entries first .. first + count - 1; each entry's values do not depend on the others.
+void TensorBatch::solve(size_t first, size_t count) {
+  const size_t i0 = first, i1 = first + count;
   const float *xx = m[0].data(), *xy = m[1].data(), *xz = m[2].data(), *yy = m[3].data(), *yz = m[4].data(),
               *zz = m[5].data();
-  eigenvalues_fixed_steps(n, xx, xy, xz, yy, yz, zz, l1.data(), l2.data(), l3.data(), late.data());
-  for (size_t i = 0; i < n; ++i)
+  eigenvalues_fixed_steps(count, xx + i0, xy + i0, xz + i0, yy + i0, yz + i0, zz + i0, l1.data() + i0, l2.data() + i0,
+                          l3.data() + i0, late.data() + i0);
+  for (size_t i = i0; i < i1; ++i)
     if (late[i] > 0) {
       const cv::Vec3d l = tensor_eigenvalues(xx[i], xy[i], xz[i], yy[i], yz[i], zz[i]);
       l1[i] = static_cast<float>(l[0]), l2[i] = static_cast<float>(l[1]), l3[i] = static_cast<float>(l[2]);
     }
+}
+
+void TensorBatch::test_curvature(double threshold) {
+  for (auto* v : {&l1, &l2, &l3, &late, &verdict})
+    if (v->size() < n_) v->resize(u.size());
+  if (high.size() < n_) high.resize(u.size());
+  if (!(threshold >= 0 && threshold < 1)) {  // outside the closed form's range: solve all
+    solve(0, n_);
+    for (size_t i = 0; i < n_; ++i) high[i] = high_curvature(l1[i], l2[i], l3[i], threshold);
+    return;
+  }
+  curvature_verdicts(n_, m[0].data(), m[1].data(), m[2].data(), m[3].data(), m[4].data(), m[5].data(), threshold,
+                     verdict.data());
+  for (size_t i = 0; i < n_; ++i) {
+    if (verdict[i] == 0) {
+      solve(i, 1);  // too near to call: as the solver's eigenvalues say
+      high[i] = high_curvature(l1[i], l2[i], l3[i], threshold);
+    } else {
+      high[i] = verdict[i] > 0;
+    }
+  }
+}
+
+cv::Mat eigenvalue_map(const cv::Mat& tensor) {
+  CV_CheckTypeEQ(tensor.type(), CV_32FC(6), "tensor");
+  cv::Mat e(tensor.size(), CV_32FC3);
+  TensorBatch batch;
+  for (int v = 0; v < tensor.rows; ++v) {
+    const auto* t = tensor.ptr<float>(v);
+    batch.clear();
+    for (int u = 0; u < tensor.cols; ++u) batch.add(u, t + 6 * u);
+    batch.solve();  // a zero tensor (outside the POI) gives 0
+    auto* row = e.ptr<cv::Vec3f>(v);
+    for (int u = 0; u < tensor.cols; ++u) row[u] = cv::Vec3f(batch.l1[u], batch.l2[u], batch.l3[u]);
+  }
+  return e;
 }
 
 cv::Vec3d tensor_eigenvalues(double xx, double xy, double xz, double yy, double yz, double zz) {
@@ -336,21 +404,20 @@ STIPPLE_AVX2_CLONE Classification classify_pixels(const cv::Mat& normals, const 
   CV_CheckEQ(normals.rows, g.height(), "");
   const int w = g.width(), h = g.height();
   Classification c;
-  c.eigen.create(h, w, CV_32FC3);  // zero outside the POI, filled row by row below
+  c.tensor.create(h, w, CV_32FC(6));  // zero outside the POI, filled row by row below
   c.high_curvature = cv::Mat::zeros(h, w, CV_8UC1);
-  // A row's tensors are solved together (TensorBatch: vectorised, no branches per pixel).
+  // A row's tensors are tested together (TensorBatch: vectorised, no branches per pixel).
   TensorBatch batch;
   for_each_tensor_row(normals, g, o.window, [&](const WindowRow& row) {
     batch.assign(row);
-    batch.solve();
-    auto* e = c.eigen.ptr<cv::Vec3f>(row.v);
-    std::fill(e, e + w, cv::Vec3f(0, 0, 0));
+    batch.test_curvature(o.threshold);
+    auto* t = c.tensor.ptr<cv::Vec6f>(row.v);
+    std::fill(t, t + w, cv::Vec6f::all(0));
     auto* hc = c.high_curvature.ptr<uint8_t>(row.v);
     for (size_t i = 0; i < batch.size(); ++i) {
       const int u = batch.u[i];
-      const float l1 = batch.l1[i], l2 = batch.l2[i], l3 = batch.l3[i];
-      e[u] = cv::Vec3f(l1, l2, l3);
-      if (l1 > 0 && (static_cast<double>(l2) + l3) / l1 >= o.threshold) hc[u] = 255;
+      for (size_t k = 0; k < 6; ++k) t[u][static_cast<int>(k)] = batch.m[k][i];
+      if (batch.high[i]) hc[u] = 255;
     }
   });
   c.skeleton = zhang_suen_thinning(c.high_curvature);

@@ -32,14 +32,25 @@ struct ClassifyOptions {
 };
 
 struct Classification {
-  cv::Mat eigen;           // CV_32FC3 (l1, l2, l3), l1 >= l2 >= l3, unnormalised window sums
+  cv::Mat tensor;          // CV_32FC(6) T of eq. (1), xx xy xz yy yz zz (window sums); 0 outside the POI
   cv::Mat high_curvature;  // CV_8UC1 255 where (l2 + l3) / l1 >= threshold
   cv::Mat skeleton;        // CV_8UC1 255 on the thinned, pruned high-curvature set
   cv::Mat classes;         // CV_8UC1 PixelClass (0 smooth, 1 sharp, 2 corner); 0 outside the POI
 };
 
-// normals: CV_32FC3 unit normals (zero outside the POI).
+// normals: CV_32FC3 unit normals (zero outside the POI). The high-curvature test needs
+// no eigenvalues (TensorBatch::test_curvature), so the tensors are kept instead: the
+// fast sampler solves them only at its nodes, a tenth of the pixels.
 Classification classify_pixels(const cv::Mat& normals, const PoiGraph& graph, const ClassifyOptions& options);
+
+// The eigenvalues l1 >= l2 >= l3 of every pixel's tensor (classify_pixels' `tensor`):
+// CV_32FC3, 0 outside the POI.
+cv::Mat eigenvalue_map(const cv::Mat& tensor);
+
+// The high-curvature test on eigenvalues l1 >= l2 >= l3: (l2 + l3) / l1 >= threshold.
+inline bool high_curvature(float l1, float l2, float l3, double threshold) {
+  return l1 > 0 && (static_cast<double>(l2) + l3) / l1 >= threshold;
+}
 
 // Number of skeleton branches leaving pixel (u, v): the crossing number, 0 -> 1
 // transitions around its 8-neighbourhood. skeleton: CV_8UC1, non-zero on the skeleton.
@@ -57,17 +68,22 @@ struct WindowRow;
 // tensor_eigenvalues for many tensors at once (a row of pixels), vectorised: add()
 // each tensor (6 channels xx xy xz yy yz zz) with its column, or assign() a row's
 // window sums (window_sum.hpp) at once, which replaces what the batch held; solve(),
-// read l1 l2 l3 (the first size() entries).
+// read l1 l2 l3 (the first size() entries). Or test_curvature(threshold), read high:
+// high_curvature() of what solve() would give, mostly without solving.
 struct TensorBatch {
   std::vector<int> u;
   std::array<std::vector<float>, 6> m;
-  std::vector<float> l1, l2, l3, late;
+  std::vector<float> l1, l2, l3, late, verdict;
+  std::vector<uint8_t> high;
   void add(int pixel_u, const float* t);
   void assign(const WindowRow& row);
   void solve();
+  void test_curvature(double threshold);
   size_t size() const { return n_; }
+  void clear() { n_ = 0; }
 
  private:
+  void solve(size_t first, size_t count);
   size_t n_ = 0;
 };
 

@@ -10,6 +10,8 @@
 #include <cstdint>
 #include <opencv2/core/mat.hpp>
 
+#include "common/types/sample_cloud.hpp"
+
 namespace stipple::pipeline {
 
 struct RadiusOptions {
@@ -19,6 +21,10 @@ struct RadiusOptions {
 };
 
 double base_radius(size_t poi_pixels, uint64_t budget, double spatial_resolution);
+
+// The factor of eq. (3) at a pixel of class cls whose tensor has eigenvalues
+// l1 >= l2 >= l3 (1 on corners).
+float relative_radius(PixelClass cls, float l2, float l3, const RadiusOptions& options);
 
 // The factor of eq. (3) per pixel (CV_32FC1; 1 on corners; 0 outside the POI). With
 // `uniform` (or no classification: empty classes) every POI pixel gets 1.

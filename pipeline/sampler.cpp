@@ -6,6 +6,7 @@
 #include <cmath>
 #include <opencv2/core.hpp>
 
+#include "pipeline/classify.hpp"
 #include "pipeline/fast_sampler.hpp"
 #include "pipeline/naive2d.hpp"
 #include "pipeline/paper_sampler.hpp"
@@ -76,21 +77,17 @@ const T& at_pixel(const cv::Mat& m, int p) {
   return m.isContinuous() ? m.ptr<T>(0)[p] : m.at<T>(p / m.cols, p % m.cols);
 }
 
-// The factor of eq. (3) at pixel p (1 on corners; 1 everywhere when uniform).
-float relative_radius_at(const Surface& s, int p, const RadiusOptions& o, bool uniform) {
-  if (uniform || s.classes.empty() || s.eigen.empty()) return 1.0f;
-  const auto cls = static_cast<PixelClass>(at_pixel<uint8_t>(s.classes, p));
-  if (cls == PixelClass::Corner) return 1.0f;
-  const double C = cls == PixelClass::Sharp ? o.c_sharp : o.c_smooth;
-  const cv::Vec3f l = at_pixel<cv::Vec3f>(s.eigen, p);
-  return static_cast<float>(1.0 + std::exp(C * l[1]) + std::exp(C * l[2]));
+// The factor of eq. (3) per pixel, from the surface's classes and tensors.
+cv::Mat relative_radius(const Surface& s, const SamplerOptions& o) {
+  const cv::Mat eigen = o.uniform || s.classes.empty() || s.tensor.empty() ? cv::Mat() : eigenvalue_map(s.tensor);
+  return relative_radius(s.poi, s.classes, eigen, o.radius, o.uniform);
 }
 
 void sample_naive2d(const Surface& surface, const SamplerOptions& options, uint64_t seed, const CancelToken* cancel,
                     SampleCloud& cloud) {
   const int w = surface.poi.cols;
   const std::vector<int> darts = dart_order(surface.poi, surface.classes, options.uniform, seed);
-  const cv::Mat rel = relative_radius(surface.poi, surface.classes, surface.eigen, options.radius, options.uniform);
+  const cv::Mat rel = relative_radius(surface, options);
   const std::vector<float> f(rel.begin<float>(), rel.end<float>());
   bool adaptive = false;
   for (int p : darts) adaptive |= f[static_cast<size_t>(p)] != 1.0f;
@@ -111,7 +108,7 @@ void sample_paper(const Surface& surface, const SamplerOptions& options, uint64_
                   SampleCloud& cloud) {
   const int w = surface.poi.cols;
   const std::vector<int> darts = dart_order(surface.poi, surface.classes, options.uniform, seed);
-  const cv::Mat rel = relative_radius(surface.poi, surface.classes, surface.eigen, options.radius, options.uniform);
+  const cv::Mat rel = relative_radius(surface, options);
   const std::vector<float> f(rel.begin<float>(), rel.end<float>());
 
   const double s_r = options.radius.spatial_resolution > 0 ? options.radius.spatial_resolution
@@ -149,12 +146,20 @@ void sample_fast(const Surface& surface, const SamplerOptions& options, uint64_t
     shuffle(by_class[cls], rng);
     nodes.insert(nodes.end(), by_class[cls].begin(), by_class[cls].end());
   }
-  std::vector<float> fn(g.size());
+  // Eq. (3) at the nodes: their tensors' eigenvalues, solved together.
+  std::vector<float> fn(g.size(), 1.0f);
   std::vector<uint8_t> smooth(g.size(), 1);
-  for (size_t node = 0; node < g.size(); ++node) {
-    const int p = g.pixel(static_cast<int>(node));
-    fn[node] = relative_radius_at(surface, p, options.radius, options.uniform);
-    if (ordered) smooth[node] = at_pixel<uint8_t>(surface.classes, p) == 0;
+  if (ordered) {
+    const bool adaptive = !surface.tensor.empty();
+    TensorBatch eig;
+    for (size_t node = 0; adaptive && node < g.size(); ++node)
+      eig.add(static_cast<int>(node), at_pixel<cv::Vec6f>(surface.tensor, g.pixel(static_cast<int>(node))).val);
+    eig.solve();
+    for (size_t node = 0; node < g.size(); ++node) {
+      const auto cls = static_cast<PixelClass>(at_pixel<uint8_t>(surface.classes, g.pixel(static_cast<int>(node))));
+      if (adaptive) fn[node] = relative_radius(cls, eig.l2[node], eig.l3[node], options.radius);
+      smooth[node] = cls == PixelClass::Smooth;
+    }
   }
   const double t_prep = ms();
   const FastResult r = fast_sample(surface, g, nodes, fn, smooth, options.budget, options.progressive, cancel);

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <functional>
 #include <opencv2/core.hpp>
+#include <string>
 
 #include "common/types/sample_cloud.hpp"
 #include "pipeline/classify.hpp"
@@ -108,7 +109,7 @@ TEST(Classify, FlatIsSmoothAndACreaseIsOneSharpLine) {
     const Classification c = classify_pixels(fx.normals.normals, fx.graph, {});
     EXPECT_EQ(cv::countNonZero(c.classes), 0);
     EXPECT_EQ(cv::countNonZero(c.high_curvature), 0);
-    const cv::Vec3f l = c.eigen.at<cv::Vec3f>(100, 100);
+    const cv::Vec3f l = eigenvalue_map(c.tensor).at<cv::Vec3f>(100, 100);
     EXPECT_NEAR(l[0], 49.0, 1e-3);  // unnormalised: l1 is the window's pixel count on a plane
     EXPECT_NEAR(l[1], 0.0, 1e-4);
   }
@@ -204,6 +205,62 @@ TEST(Classify, TensorEigenvaluesMatchAJacobiSolver) {
     for (int k = 0; k < 3; ++k)
       ASSERT_NEAR(got[k], expected[i][k], 1e-5 * std::max(1.0, expected[i][0])) << "batch " << i << " l" << k + 1;
   }
+}
+
+// The high-curvature test without eigenvalues (TensorBatch::test_curvature) gives the
+// test on the solver's eigenvalues exactly, even with the threshold on a tensor's own
+// ratio, where only solving can tell; and outside [0, 1), where it solves all.
+TEST(Classify, CurvatureTestAgreesWithTheEigenvaluesAtTheThreshold) {
+  cv::RNG rng(11);
+  TensorBatch batch;
+  for (int trial = 0; trial < 400; ++trial) {
+    cv::Matx33d T = cv::Matx33d::zeros();
+    const int pixels = 9 + trial % 41;
+    const double spread = 0.02 * (trial % 20);  // flat windows to creases and corners
+    for (int i = 0; i < pixels; ++i) {
+      cv::Vec3d n(rng.gaussian(spread), rng.gaussian(spread), 1.0);
+      n /= cv::norm(n);
+      T += n * n.t();
+    }
+    const float t[6] = {static_cast<float>(T(0, 0)), static_cast<float>(T(0, 1)), static_cast<float>(T(0, 2)),
+                        static_cast<float>(T(1, 1)), static_cast<float>(T(1, 2)), static_cast<float>(T(2, 2))};
+    batch.add(trial, t);
+  }
+  batch.solve();
+  const std::vector<float> l1 = batch.l1, l2 = batch.l2, l3 = batch.l3;
+  const size_t n = batch.size();
+  std::vector<double> ratio(n);
+  for (size_t i = 0; i < n; ++i) ratio[i] = (static_cast<double>(l2[i]) + l3[i]) / l1[i];
+  const auto expect_as_solved = [&](double threshold, const std::string& what) {
+    batch.test_curvature(threshold);
+    for (size_t i = 0; i < n; ++i)
+      ASSERT_EQ(batch.high[i] != 0, high_curvature(l1[i], l2[i], l3[i], threshold))
+          << what << ", tensor " << i << ": ratio " << ratio[i] << ", threshold " << threshold;
+  };
+  for (double threshold : {0.0, 0.01, 0.05, 0.2, 0.6, 0.99, 1.0, 1.5, -0.1}) expect_as_solved(threshold, "fixed");
+  int curved = 0;
+  for (size_t i = 0; i < n; i += 7) {
+    if (ratio[i] >= 1) continue;
+    ++curved;
+    expect_as_solved(ratio[i], "on the ratio");
+    EXPECT_TRUE(batch.high[i]) << "tensor " << i;
+    expect_as_solved(std::nextafter(ratio[i], 2.0), "just above the ratio");
+    EXPECT_FALSE(batch.high[i]) << "tensor " << i;
+  }
+  EXPECT_GT(curved, 40);
+  // And over a whole image: the classifier's set is the test on the eigenvalue map.
+  Fixture fx(crease());
+  const Classification c = classify_pixels(fx.normals.normals, fx.graph, {});
+  const cv::Mat e = eigenvalue_map(c.tensor);
+  int high = 0;
+  for (int v = 0; v < e.rows; ++v)
+    for (int u = 0; u < e.cols; ++u) {
+      const cv::Vec3f l = e.at<cv::Vec3f>(v, u);
+      ASSERT_EQ(c.high_curvature.at<uint8_t>(v, u) != 0, high_curvature(l[0], l[1], l[2], ClassifyOptions{}.threshold))
+          << "pixel (" << u << ", " << v << ")";
+      high += c.high_curvature.at<uint8_t>(v, u) != 0;
+    }
+  EXPECT_GT(high, 100);
 }
 
 TEST(Radius, EquationsTwoAndThree) {

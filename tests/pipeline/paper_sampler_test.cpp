@@ -7,6 +7,7 @@
 #include <cmath>
 #include <opencv2/core.hpp>
 
+#include "pipeline/classify.hpp"
 #include "pipeline/pipeline.hpp"
 #include "pipeline/sampler.hpp"
 #include "tests/pipeline/middlebury.hpp"
@@ -19,7 +20,8 @@ double eq3_radius(const Surface& s, int u, int v, double r_base, bool uniform) {
   const int cls = s.classes.at<uint8_t>(v, u);
   if (cls == 2) return r_base;
   const double C = cls == 1 ? -8.0 : -6.0;
-  const cv::Vec3f l = s.eigen.at<cv::Vec3f>(v, u);
+  const cv::Vec6f t = s.tensor.at<cv::Vec6f>(v, u);
+  const cv::Vec3d l = tensor_eigenvalues(t[0], t[1], t[2], t[3], t[4], t[5]);
   return r_base * (1 + std::exp(C * l[1]) + std::exp(C * l[2]));
 }
 

@@ -217,11 +217,11 @@ STIPPLE_AVX2_CLONE void eigenvalues_fixed_steps(size_t n, const float* __restric
 // The high-curvature test without eigenvalues. As l2 + l3 = c2 - l1, the test
 // (l2 + l3) / l1 >= t is l1 <= x = c2 / (1 + t). For 0 <= t < 1, x lies above l2
 // (<= c2 / 2), so l1 <= x exactly where the characteristic polynomial
-// p(x) = (x - l1)(x - l2)(x - l3) is >= 0. As |p(x)| <= |x - l1| x^2, where
-// |p(x)| > 1e-5 c2 x^2 l1 is over 1e-5 c2 from x, far beyond the float eigenvalues'
+// p(x) = (x - l1)(x - l2)(x - l3) is >= 0. As |p(x)| <= |x - l1| x^2, wherever
+// |p(x)| > 1e-5 c2 x^2, l1 is over 1e-5 c2 from x, far beyond the float eigenvalues'
 // rounding (about 1e-7 c2): the sign gives the test's answer on them. verdict[i]: 1
 // high curvature, -1 not, 0 too near to call (the caller solves those). No division
-// or square root, unlike the solver: a fifth of its time. Cloned for AVX2 (simd.hpp).
+// or square root, unlike the solver. Cloned for AVX2 (simd.hpp).
 STIPPLE_AVX2_CLONE void curvature_verdicts(size_t n, const float* __restrict xx, const float* __restrict xy,
                                            const float* __restrict xz, const float* __restrict yy,
                                            const float* __restrict yz, const float* __restrict zz, double threshold,

@@ -120,11 +120,25 @@ SamplingGraph::SamplingGraph(const Surface& s, int k) : k_(std::max(1, k)), fine
       for (int i = 0; i < m; ++i) node_of_[static_cast<size_t>(members[static_cast<size_t>(i)])] = node;
     }
   simple_ = pixel_.size();
-  for (int p = 0; p < W * H; ++p)
-    if (g.in_poi(p) && node_of_[static_cast<size_t>(p)] < 0) {
-      node_of_[static_cast<size_t>(p)] = static_cast<int>(pixel_.size());
-      pixel_.push_back(p);
+  // Then every other POI pixel, in raster order: those of the blocks that are not
+  // simple, and of the margins right of and below the last whole blocks.
+  const auto add_pixels = [&](int v, int u0, int u1) {
+    for (int p = v * W + u0; p < v * W + u1; ++p)
+      if (g.in_poi(p) && node_of_[static_cast<size_t>(p)] < 0) {
+        node_of_[static_cast<size_t>(p)] = static_cast<int>(pixel_.size());
+        pixel_.push_back(p);
+      }
+  };
+  for (int v = 0; v < H; ++v) {
+    if (v >= bh * k_) {
+      add_pixels(v, 0, W);
+      continue;
     }
+    const int* row_nodes = block_node.data() + static_cast<size_t>(v / k_) * bw;
+    for (int bx = 0; bx < bw; ++bx)
+      if (row_nodes[bx] < 0) add_pixels(v, bx * k_, (bx + 1) * k_);
+    add_pixels(v, bw * k_, W);
+  }
   const size_t n = pixel_.size();
   // Area a node stands for: its pixels times the area of its representative's pixel
   // (the parallelogram of its right and down edges; a frontal pixel's where those are

@@ -48,11 +48,11 @@ std::array<uint8_t, 256> crossing_table() {
 // Calls f(r) for every row, r (window_sum.hpp) holding for its POI pixels 6 channels
 // of T = sum N N^T over each pixel's cut-aware window: xx xy xz yy yz zz.
 template <class F>
-void for_each_tensor_row(const cv::Mat& normals, const PoiGraph& g, int n, F&& f) {
+STIPPLE_CLONE_INLINE void for_each_tensor_row(const cv::Mat& normals, const PoiGraph& g, int n, F&& f) {
   const int w = g.width();
   constexpr int kC = 6;
   LinePrefix<kC> pre(w);
-  const auto row_values = [&](int v, double* x) {
+  const auto row_values = [&](int v, double* x) STIPPLE_LAMBDA_INLINE {
     const auto* nv = normals.ptr<cv::Vec3f>(v);
     pre.reset();
     for (int u = 0; u < w; ++u) {

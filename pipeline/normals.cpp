@@ -85,7 +85,7 @@ STIPPLE_AVX2_CLONE Normals estimate_normals(const cv::Mat& disparity, const PoiG
   // v' times (1, v' 1, x, d).
   constexpr int kR = 5, kC = 9;
   LinePrefix<kR> pre(w);
-  const auto row_values = [&](int v, double* x) {
+  const auto row_values = [&](int v, double* x) STIPPLE_LAMBDA_INLINE {
     const float* d = disparity.ptr<float>(v);
     pre.reset();
     for (int u = 0; u < w; ++u) {

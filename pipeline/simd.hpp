@@ -15,3 +15,10 @@
 #ifndef STIPPLE_AVX2_CLONE
 #define STIPPLE_AVX2_CLONE __attribute__((target_clones("avx2", "default")))
 #endif
+
+// Before a helper of a cloned function (a template its loops live in): inlined, it is
+// built for the clone's target; called out of line, it would run the baseline's code
+// in both clones (GCC does not clone callees).
+#define STIPPLE_CLONE_INLINE __attribute__((always_inline)) inline
+// The same for a lambda such a helper calls (after its parameter list).
+#define STIPPLE_LAMBDA_INLINE __attribute__((always_inline))

@@ -15,6 +15,7 @@
 #include <vector>
 
 #include "pipeline/poi_graph.hpp"
+#include "pipeline/simd.hpp"
 
 namespace stipple::pipeline {
 
@@ -22,7 +23,7 @@ namespace stipple::pipeline {
 // POI, edge not cut); member(i): cell i takes part. For each member cell i, calls
 // emit(i, lo, hi) with the clipped run [lo, hi] (inclusive) around it.
 template <class Joined, class Member, class Emit>
-void for_each_window_run(int len, int n, Joined&& joined, Member&& member, Emit&& emit) {
+STIPPLE_CLONE_INLINE void for_each_window_run(int len, int n, Joined&& joined, Member&& member, Emit&& emit) {
   int start = 0;
   while (start < len) {
     if (!member(start)) {
@@ -44,12 +45,12 @@ class LinePrefix {
  public:
   explicit LinePrefix(int len) : s_(static_cast<size_t>(len + 1) * K, 0.0) {}
   void reset() { std::fill(s_.begin(), s_.begin() + K, 0.0); }
-  void set(int i, const double* x) {
+  STIPPLE_CLONE_INLINE void set(int i, const double* x) {
     const double* a = s_.data() + idx(i, 0);
     double* b = s_.data() + idx(i + 1, 0);
     for (int c = 0; c < K; ++c) b[c] = a[c] + x[c];
   }
-  double sum(int lo, int hi, int c) const { return s_[idx(hi + 1, c)] - s_[idx(lo, c)]; }
+  STIPPLE_CLONE_INLINE double sum(int lo, int hi, int c) const { return s_[idx(hi + 1, c)] - s_[idx(lo, c)]; }
 
  private:
   static size_t idx(int i, int c) { return static_cast<size_t>(i) * K + static_cast<size_t>(c); }
@@ -65,13 +66,13 @@ struct WindowRow {
   const double* const* lo = nullptr;
   const double* const* hi = nullptr;
   size_t stride = 0;  // between channels
-  double sum(size_t i, size_t c) const { return hi[i][c * stride] - lo[i][c * stride]; }
+  STIPPLE_CLONE_INLINE double sum(size_t i, size_t c) const { return hi[i][c * stride] - lo[i][c * stride]; }
 };
 
 // One row of run lengths along columns, clipped to n: out[u] = min(n, from[u] + 1)
 // where the cell's edge to the next row (link bit 2, down) is joined, else 0.
-inline void reach_step(int w, int n, const uint8_t* __restrict links, const uint16_t* __restrict from,
-                       uint16_t* __restrict out) {
+STIPPLE_CLONE_INLINE void reach_step(int w, int n, const uint8_t* __restrict links, const uint16_t* __restrict from,
+                                     uint16_t* __restrict out) {
   for (int u = 0; u < w; ++u) {
     const int reach = std::min(n, from[u] + 1);
     out[u] = static_cast<uint16_t>((links[u] & 4u) ? reach : 0);
@@ -88,7 +89,7 @@ inline void reach_step(int w, int n, const uint8_t* __restrict links, const uint
 // where the row has no POI pixel), so that callers can fill whole output rows while
 // they are in cache.
 template <int K, class RowValues, class EmitRow>
-void for_each_window_row(const PoiGraph& g, int n, RowValues&& row_values, EmitRow&& emit_row) {
+STIPPLE_CLONE_INLINE void for_each_window_row(const PoiGraph& g, int n, RowValues&& row_values, EmitRow&& emit_row) {
   const int w = g.width(), h = g.height();
   const auto wk = static_cast<size_t>(w) * K;
   // Rows of its column run each pixel reaches below itself (at most n), bottom up;

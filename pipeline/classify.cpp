@@ -176,20 +176,15 @@ std::optional<cv::Point> branch_meeting_point(const cv::Mat& skel, const std::ve
   return meet;
 }
 
-// tensor_eigenvalues with a fixed number of Newton steps, as selects instead of
+// invariant_eigenvalues with a fixed number of Newton steps, as selects instead of
 // branches so that the compiler vectorises it (restrict: the arrays do not overlap);
 // late[i] > 0 where the last step was not yet negligible (near-triple roots converge
 // slowly): the caller redoes those one by one. Cloned for AVX2 (simd.hpp).
-STIPPLE_AVX2_CLONE void eigenvalues_fixed_steps(size_t n, const float* __restrict xx, const float* __restrict xy,
-                                                const float* __restrict xz, const float* __restrict yy,
-                                                const float* __restrict yz, const float* __restrict zz,
-                                                float* __restrict l1, float* __restrict l2, float* __restrict l3,
-                                                float* __restrict late) {
+STIPPLE_AVX2_CLONE void eigenvalues_fixed_steps(size_t n, const float* __restrict i2, const float* __restrict i1,
+                                                const float* __restrict i0, float* __restrict l1, float* __restrict l2,
+                                                float* __restrict l3, float* __restrict late) {
   for (size_t i = 0; i < n; ++i) {
-    const double a = xx[i], b = xy[i], c = xz[i], d = yy[i], e = yz[i], f = zz[i];
-    const double c2 = a + d + f;
-    const double c1 = a * d + a * f + d * f - b * b - c * c - e * e;
-    const double c0 = a * (d * f - e * e) - b * (b * f - e * c) + c * (b * e - d * c);
+    const double c2 = i2[i], c1 = i1[i], c0 = i0[i];
     const double c2s = c2 > 0 ? c2 : 1;
     double l = c2 - (c1 > 0 ? c1 : 0) / c2s, step = 0;
     const auto newton = [&] {  // divisions unconditional, then selected: no branch
@@ -222,16 +217,11 @@ STIPPLE_AVX2_CLONE void eigenvalues_fixed_steps(size_t n, const float* __restric
 // rounding (about 1e-7 c2): the sign gives the test's answer on them. verdict[i]: 1
 // high curvature, -1 not, 0 too near to call (the caller solves those). No division
 // or square root, unlike the solver. Cloned for AVX2 (simd.hpp).
-STIPPLE_AVX2_CLONE void curvature_verdicts(size_t n, const float* __restrict xx, const float* __restrict xy,
-                                           const float* __restrict xz, const float* __restrict yy,
-                                           const float* __restrict yz, const float* __restrict zz, double threshold,
-                                           float* __restrict verdict) {
+STIPPLE_AVX2_CLONE void curvature_verdicts(size_t n, const float* __restrict i2, const float* __restrict i1,
+                                           const float* __restrict i0, double threshold, float* __restrict verdict) {
   const double shrink = 1 / (1 + threshold);
   for (size_t i = 0; i < n; ++i) {
-    const double a = xx[i], b = xy[i], c = xz[i], d = yy[i], e = yz[i], f = zz[i];
-    const double c2 = a + d + f;
-    const double c1 = a * d + a * f + d * f - b * b - c * c - e * e;
-    const double c0 = a * (d * f - e * e) - b * (b * f - e * c) + c * (b * e - d * c);
+    const double c2 = i2[i], c1 = i1[i], c0 = i0[i];
     const double x = c2 * shrink;
     const double p = ((x - c2) * x + c1) * x - c0;
     const double margin = 1e-5 * c2 * x * x;
@@ -242,26 +232,32 @@ STIPPLE_AVX2_CLONE void curvature_verdicts(size_t n, const float* __restrict xx,
 
 }  // namespace
 
+// The invariants from the window sums, in double before they are rounded: a flat
+// window's c1 and c0 are small differences of large products, which float entries
+// would leave to rounding.
 STIPPLE_AVX2_CLONE void TensorBatch::assign(const WindowRow& r) {
   const size_t n = r.size;
   if (u.size() < n) {  // grown rarely: a row's batch is reused for the next
     u.resize(n);
-    for (auto& c : m) c.resize(n);
+    for (auto& v : c) v.resize(n);
   }
-  for (size_t i = 0; i < n; ++i) u[i] = r.u[i];
-  for (size_t c = 0; c < 6; ++c)
-    for (size_t i = 0; i < n; ++i) m[c][i] = static_cast<float>(r.sum(i, c));
+  float* __restrict i2 = c[0].data(), * __restrict i1 = c[1].data(), * __restrict i0 = c[2].data();
+  for (size_t i = 0; i < n; ++i) {
+    u[i] = r.u[i];
+    const cv::Vec3d k = tensor_invariants(r.sum(i, 0), r.sum(i, 1), r.sum(i, 2), r.sum(i, 3), r.sum(i, 4), r.sum(i, 5));
+    i2[i] = static_cast<float>(k[0]), i1[i] = static_cast<float>(k[1]), i0[i] = static_cast<float>(k[2]);
+  }
   n_ = n;
 }
 
-void TensorBatch::add(int pixel_u, const float* t) {
+void TensorBatch::add(int pixel_u, const float* invariants) {
   if (n_ == u.size()) {
     const size_t cap = std::max<size_t>(64, 2 * n_);
     u.resize(cap);
-    for (auto& c : m) c.resize(cap);
+    for (auto& v : c) v.resize(cap);
   }
   u[n_] = pixel_u;
-  for (size_t c = 0; c < 6; ++c) m[c][n_] = t[c];
+  for (size_t k = 0; k < 3; ++k) c[k][n_] = invariants[k];
   ++n_;
 }
 
@@ -273,14 +269,12 @@ void TensorBatch::solve() {
 
 // Entries first .. first + count - 1; each entry's values do not depend on the others.
 void TensorBatch::solve(size_t first, size_t count) {
-  const size_t i0 = first, i1 = first + count;
-  const float *xx = m[0].data(), *xy = m[1].data(), *xz = m[2].data(), *yy = m[3].data(), *yz = m[4].data(),
-              *zz = m[5].data();
-  eigenvalues_fixed_steps(count, xx + i0, xy + i0, xz + i0, yy + i0, yz + i0, zz + i0, l1.data() + i0, l2.data() + i0,
-                          l3.data() + i0, late.data() + i0);
-  for (size_t i = i0; i < i1; ++i)
+  const size_t a = first, b = first + count;
+  const float *c2 = c[0].data(), *c1 = c[1].data(), *c0 = c[2].data();
+  eigenvalues_fixed_steps(count, c2 + a, c1 + a, c0 + a, l1.data() + a, l2.data() + a, l3.data() + a, late.data() + a);
+  for (size_t i = a; i < b; ++i)
     if (late[i] > 0) {
-      const cv::Vec3d l = tensor_eigenvalues(xx[i], xy[i], xz[i], yy[i], yz[i], zz[i]);
+      const cv::Vec3d l = invariant_eigenvalues(c2[i], c1[i], c0[i]);
       l1[i] = static_cast<float>(l[0]), l2[i] = static_cast<float>(l[1]), l3[i] = static_cast<float>(l[2]);
     }
 }
@@ -294,8 +288,7 @@ void TensorBatch::test_curvature(double threshold) {
     for (size_t i = 0; i < n_; ++i) high[i] = high_curvature(l1[i], l2[i], l3[i], threshold);
     return;
   }
-  curvature_verdicts(n_, m[0].data(), m[1].data(), m[2].data(), m[3].data(), m[4].data(), m[5].data(), threshold,
-                     verdict.data());
+  curvature_verdicts(n_, c[0].data(), c[1].data(), c[2].data(), threshold, verdict.data());
   for (size_t i = 0; i < n_; ++i) {
     if (verdict[i] == 0) {
       solve(i, 1);  // too near to call: as the solver's eigenvalues say
@@ -306,26 +299,27 @@ void TensorBatch::test_curvature(double threshold) {
   }
 }
 
-cv::Mat eigenvalue_map(const cv::Mat& tensor) {
-  CV_CheckTypeEQ(tensor.type(), CV_32FC(6), "tensor");
-  cv::Mat e(tensor.size(), CV_32FC3);
+cv::Mat eigenvalue_map(const cv::Mat& invariants) {
+  CV_CheckTypeEQ(invariants.type(), CV_32FC3, "tensor invariants");
+  cv::Mat e(invariants.size(), CV_32FC3);
   TensorBatch batch;
-  for (int v = 0; v < tensor.rows; ++v) {
-    const auto* t = tensor.ptr<float>(v);
+  for (int v = 0; v < invariants.rows; ++v) {
+    const auto* t = invariants.ptr<float>(v);
     batch.clear();
-    for (int u = 0; u < tensor.cols; ++u) batch.add(u, t + 6 * u);
+    for (int u = 0; u < invariants.cols; ++u) batch.add(u, t + 3 * u);
     batch.solve();  // a zero tensor (outside the POI) gives 0
     auto* row = e.ptr<cv::Vec3f>(v);
-    for (int u = 0; u < tensor.cols; ++u) row[u] = cv::Vec3f(batch.l1[u], batch.l2[u], batch.l3[u]);
+    for (int u = 0; u < invariants.cols; ++u) row[u] = cv::Vec3f(batch.l1[u], batch.l2[u], batch.l3[u]);
   }
   return e;
 }
 
-cv::Vec3d tensor_eigenvalues(double xx, double xy, double xz, double yy, double yz, double zz) {
-  // det(l I - T) = l^3 - c2 l^2 + c1 l - c0.
-  const double c2 = xx + yy + zz;
-  const double c1 = xx * yy + xx * zz + yy * zz - xy * xy - xz * xz - yz * yz;
-  const double c0 = xx * (yy * zz - yz * yz) - xy * (xy * zz - yz * xz) + xz * (xy * yz - yy * xz);
+cv::Vec3d tensor_invariants(double xx, double xy, double xz, double yy, double yz, double zz) {
+  return {xx + yy + zz, xx * yy + xx * zz + yy * zz - xy * xy - xz * xz - yz * yz,
+          xx * (yy * zz - yz * yz) - xy * (xy * zz - yz * xz) + xz * (xy * yz - yy * xz)};
+}
+
+cv::Vec3d invariant_eigenvalues(double c2, double c1, double c0) {
   if (c2 <= 0) return {0, 0, 0};
   // Start from c2 - c1 / c2: still an upper bound of l1 (c1 / c2 <= l2 + l3, as
   // (l2 + l3)^2 >= l2 l3), and within O((l2 + l3)^2 / c2) of it, so on the nearly flat
@@ -404,19 +398,19 @@ STIPPLE_AVX2_CLONE Classification classify_pixels(const cv::Mat& normals, const 
   CV_CheckEQ(normals.rows, g.height(), "");
   const int w = g.width(), h = g.height();
   Classification c;
-  c.tensor.create(h, w, CV_32FC(6));  // zero outside the POI, filled row by row below
+  c.invariants.create(h, w, CV_32FC3);  // zero outside the POI, filled row by row below
   c.high_curvature = cv::Mat::zeros(h, w, CV_8UC1);
   // A row's tensors are tested together (TensorBatch: vectorised, no branches per pixel).
   TensorBatch batch;
   for_each_tensor_row(normals, g, o.window, [&](const WindowRow& row) {
     batch.assign(row);
     batch.test_curvature(o.threshold);
-    auto* t = c.tensor.ptr<cv::Vec6f>(row.v);
-    std::fill(t, t + w, cv::Vec6f::all(0));
+    auto* t = c.invariants.ptr<cv::Vec3f>(row.v);
+    std::fill(t, t + w, cv::Vec3f::all(0));
     auto* hc = c.high_curvature.ptr<uint8_t>(row.v);
     for (size_t i = 0; i < batch.size(); ++i) {
       const int u = batch.u[i];
-      for (size_t k = 0; k < 6; ++k) t[u][static_cast<int>(k)] = batch.m[k][i];
+      for (size_t k = 0; k < 3; ++k) t[u][static_cast<int>(k)] = batch.c[k][i];
       if (batch.high[i]) hc[u] = 255;
     }
   });

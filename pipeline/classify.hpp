@@ -32,20 +32,24 @@ struct ClassifyOptions {
 };
 
 struct Classification {
-  cv::Mat tensor;          // CV_32FC(6) T of eq. (1), xx xy xz yy yz zz (window sums); 0 outside the POI
+  // CV_32FC3: per POI pixel, the invariants c2 c1 c0 of T of eq. (1) — its
+  // characteristic polynomial det(l I - T) = l^3 - c2 l^2 + c1 l - c0 (trace, sum of
+  // principal minors, determinant), from the window sums in double; 0 outside the POI.
+  // They give the eigenvalues (invariant_eigenvalues) and the high-curvature test.
+  cv::Mat invariants;
   cv::Mat high_curvature;  // CV_8UC1 255 where (l2 + l3) / l1 >= threshold
   cv::Mat skeleton;        // CV_8UC1 255 on the thinned, pruned high-curvature set
   cv::Mat classes;         // CV_8UC1 PixelClass (0 smooth, 1 sharp, 2 corner); 0 outside the POI
 };
 
 // normals: CV_32FC3 unit normals (zero outside the POI). The high-curvature test needs
-// no eigenvalues (TensorBatch::test_curvature), so the tensors are kept instead: the
-// fast sampler solves them only at its nodes, a tenth of the pixels.
+// no eigenvalues (TensorBatch::test_curvature), so the invariants are kept instead:
+// the fast sampler solves them only at its nodes, a tenth of the pixels.
 Classification classify_pixels(const cv::Mat& normals, const PoiGraph& graph, const ClassifyOptions& options);
 
-// The eigenvalues l1 >= l2 >= l3 of every pixel's tensor (classify_pixels' `tensor`):
-// CV_32FC3, 0 outside the POI.
-cv::Mat eigenvalue_map(const cv::Mat& tensor);
+// The eigenvalues l1 >= l2 >= l3 of every pixel's tensor, from classify_pixels'
+// `invariants`: CV_32FC3, 0 outside the POI.
+cv::Mat eigenvalue_map(const cv::Mat& invariants);
 
 // The high-curvature test on eigenvalues l1 >= l2 >= l3: (l2 + l3) / l1 >= threshold.
 inline bool high_curvature(float l1, float l2, float l3, double threshold) {
@@ -56,26 +60,37 @@ inline bool high_curvature(float l1, float l2, float l3, double threshold) {
 // transitions around its 8-neighbourhood. skeleton: CV_8UC1, non-zero on the skeleton.
 int branches(const cv::Mat& skeleton, int u, int v);
 
-// Eigenvalues l1 >= l2 >= l3 (clamped at 0) of the symmetric positive semi-definite
-// matrix [xx xy xz; xy yy yz; xz yz zz]: the largest root of the characteristic
-// polynomial by Newton's method from an upper bound near it (from which Newton
-// descends monotonically), the other two from the remaining quadratic. No
-// trigonometry: four times cheaper than the closed form on this machine.
-cv::Vec3d tensor_eigenvalues(double xx, double xy, double xz, double yy, double yz, double zz);
+// The invariants c2 c1 c0 of the symmetric matrix [xx xy xz; xy yy yz; xz yz zz]:
+// det(l I - T) = l^3 - c2 l^2 + c1 l - c0.
+cv::Vec3d tensor_invariants(double xx, double xy, double xz, double yy, double yz, double zz);
+
+// Eigenvalues l1 >= l2 >= l3 (clamped at 0) of a symmetric positive semi-definite
+// matrix with invariants c2 c1 c0: the largest root of the characteristic polynomial
+// by Newton's method from an upper bound near it (from which Newton descends
+// monotonically), the other two from the remaining quadratic. No trigonometry: four
+// times cheaper than the closed form on this machine.
+cv::Vec3d invariant_eigenvalues(double c2, double c1, double c0);
+
+// The same from the matrix's entries.
+inline cv::Vec3d tensor_eigenvalues(double xx, double xy, double xz, double yy, double yz, double zz) {
+  const cv::Vec3d c = tensor_invariants(xx, xy, xz, yy, yz, zz);
+  return invariant_eigenvalues(c[0], c[1], c[2]);
+}
 
 struct WindowRow;
 
-// tensor_eigenvalues for many tensors at once (a row of pixels), vectorised: add()
-// each tensor (6 channels xx xy xz yy yz zz) with its column, or assign() a row's
-// window sums (window_sum.hpp) at once, which replaces what the batch held; solve(),
-// read l1 l2 l3 (the first size() entries). Or test_curvature(threshold), read high:
-// high_curvature() of what solve() would give, mostly without solving.
+// invariant_eigenvalues for many tensors at once (a row of pixels), vectorised: add()
+// each tensor's invariants (c2 c1 c0, as float) with its column, or assign() a row's
+// window sums (window_sum.hpp, 6 channels xx xy xz yy yz zz), which replaces what the
+// batch held; solve(), read l1 l2 l3 (the first size() entries). Or
+// test_curvature(threshold), read high: high_curvature() of what solve() would give,
+// mostly without solving.
 struct TensorBatch {
   std::vector<int> u;
-  std::array<std::vector<float>, 6> m;
+  std::array<std::vector<float>, 3> c;  // c2, c1, c0
   std::vector<float> l1, l2, l3, late, verdict;
   std::vector<uint8_t> high;
-  void add(int pixel_u, const float* t);
+  void add(int pixel_u, const float* invariants);
   void assign(const WindowRow& row);
   void solve();
   void test_curvature(double threshold);

@@ -49,7 +49,7 @@ Surface Pipeline::surface(const FramePair& pair, StageTimes* times) const {
   if (options_.classification) {
     Classification c = classify_pixels(nrm.normals, s.graph, options_.classify);
     s.classes = c.classes;
-    s.tensor = c.tensor;
+    s.invariants = c.invariants;
     s.high_curvature = c.high_curvature;
     timer.lap("classify");
   }

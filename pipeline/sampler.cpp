@@ -79,7 +79,8 @@ const T& at_pixel(const cv::Mat& m, int p) {
 
 // The factor of eq. (3) per pixel, from the surface's classes and tensors.
 cv::Mat relative_radius(const Surface& s, const SamplerOptions& o) {
-  const cv::Mat eigen = o.uniform || s.classes.empty() || s.tensor.empty() ? cv::Mat() : eigenvalue_map(s.tensor);
+  const cv::Mat eigen =
+      o.uniform || s.classes.empty() || s.invariants.empty() ? cv::Mat() : eigenvalue_map(s.invariants);
   return relative_radius(s.poi, s.classes, eigen, o.radius, o.uniform);
 }
 
@@ -150,10 +151,10 @@ void sample_fast(const Surface& surface, const SamplerOptions& options, uint64_t
   std::vector<float> fn(g.size(), 1.0f);
   std::vector<uint8_t> smooth(g.size(), 1);
   if (ordered) {
-    const bool adaptive = !surface.tensor.empty();
+    const bool adaptive = !surface.invariants.empty();
     TensorBatch eig;
     for (size_t node = 0; adaptive && node < g.size(); ++node)
-      eig.add(static_cast<int>(node), at_pixel<cv::Vec6f>(surface.tensor, g.pixel(static_cast<int>(node))).val);
+      eig.add(static_cast<int>(node), at_pixel<cv::Vec3f>(surface.invariants, g.pixel(static_cast<int>(node))).val);
     eig.solve();
     for (size_t node = 0; node < g.size(); ++node) {
       const auto cls = static_cast<PixelClass>(at_pixel<uint8_t>(surface.classes, g.pixel(static_cast<int>(node))));

@@ -15,7 +15,7 @@ struct Surface {
   cv::Mat points;          // CV_32FC3 m, rectified left camera frame; NaN outside the POI
   cv::Mat normals;         // CV_32FC3 unit normals towards the camera; empty until computed
   cv::Mat classes;         // CV_8UC1 PixelClass; empty means every pixel smooth
-  cv::Mat tensor;          // CV_32FC(6) tensor T of eq. (1) (classify.hpp); empty until classified
+  cv::Mat invariants;      // CV_32FC3 invariants of T of eq. (1) (classify.hpp); empty until classified
   cv::Mat high_curvature;  // CV_8UC1 255 where (l2 + l3) / l1 >= threshold (pictures only)
   PoiGraph graph;          // the geodesic graph over the POI (edge lengths from `points`)
   double focal_px = 0;     // rectified focal length: pixel footprint at depth z is z / focal_px metres

@@ -70,8 +70,8 @@ TEST_P(FastScene, NeighbourPairsKeepTheirRadii) {
       const int u = static_cast<int>(smp.u), v = static_cast<int>(smp.v);
       const int cls = s.classes.at<uint8_t>(v, u);
       if (cls == 2) return 1.0;
-      const cv::Vec6f t = s.tensor.at<cv::Vec6f>(v, u);
-      const cv::Vec3d l = tensor_eigenvalues(t[0], t[1], t[2], t[3], t[4], t[5]);
+      const cv::Vec3f t = s.invariants.at<cv::Vec3f>(v, u);
+      const cv::Vec3d l = invariant_eigenvalues(t[0], t[1], t[2]);
       const double C = cls == 1 ? -8.0 : -6.0;
       return 1 + std::exp(C * l[1]) + std::exp(C * l[2]);
     };

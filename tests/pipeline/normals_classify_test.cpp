@@ -109,7 +109,7 @@ TEST(Classify, FlatIsSmoothAndACreaseIsOneSharpLine) {
     const Classification c = classify_pixels(fx.normals.normals, fx.graph, {});
     EXPECT_EQ(cv::countNonZero(c.classes), 0);
     EXPECT_EQ(cv::countNonZero(c.high_curvature), 0);
-    const cv::Vec3f l = eigenvalue_map(c.tensor).at<cv::Vec3f>(100, 100);
+    const cv::Vec3f l = eigenvalue_map(c.invariants).at<cv::Vec3f>(100, 100);
     EXPECT_NEAR(l[0], 49.0, 1e-3);  // unnormalised: l1 is the window's pixel count on a plane
     EXPECT_NEAR(l[1], 0.0, 1e-4);
   }
@@ -192,11 +192,11 @@ TEST(Classify, TensorEigenvaluesMatchAJacobiSolver) {
     const cv::Vec3d l = tensor_eigenvalues(T(0, 0), T(0, 1), T(0, 2), T(1, 1), T(1, 2), T(2, 2));
     for (int k = 0; k < 3; ++k)
       ASSERT_NEAR(l[k], std::max(0.0, values.at<double>(k)), 1e-6 * pixels) << "trial " << trial << " l" << k + 1;
-    // The batched solver (what classify_pixels runs) on the float tensor it is given.
-    const float t[6] = {static_cast<float>(T(0, 0)), static_cast<float>(T(0, 1)), static_cast<float>(T(0, 2)),
-                        static_cast<float>(T(1, 1)), static_cast<float>(T(1, 2)), static_cast<float>(T(2, 2))};
+    // The batched solver (what classify_pixels runs) on the float invariants it is given.
+    const cv::Vec3d k = tensor_invariants(T(0, 0), T(0, 1), T(0, 2), T(1, 1), T(1, 2), T(2, 2));
+    const float t[3] = {static_cast<float>(k[0]), static_cast<float>(k[1]), static_cast<float>(k[2])};
     batch.add(trial, t);
-    expected.push_back(tensor_eigenvalues(t[0], t[1], t[2], t[3], t[4], t[5]));
+    expected.push_back(invariant_eigenvalues(t[0], t[1], t[2]));
   }
   batch.solve();
   ASSERT_EQ(batch.size(), expected.size());
@@ -222,8 +222,8 @@ TEST(Classify, CurvatureTestAgreesWithTheEigenvaluesAtTheThreshold) {
       n /= cv::norm(n);
       T += n * n.t();
     }
-    const float t[6] = {static_cast<float>(T(0, 0)), static_cast<float>(T(0, 1)), static_cast<float>(T(0, 2)),
-                        static_cast<float>(T(1, 1)), static_cast<float>(T(1, 2)), static_cast<float>(T(2, 2))};
+    const cv::Vec3d k = tensor_invariants(T(0, 0), T(0, 1), T(0, 2), T(1, 1), T(1, 2), T(2, 2));
+    const float t[3] = {static_cast<float>(k[0]), static_cast<float>(k[1]), static_cast<float>(k[2])};
     batch.add(trial, t);
   }
   batch.solve();
@@ -251,7 +251,7 @@ TEST(Classify, CurvatureTestAgreesWithTheEigenvaluesAtTheThreshold) {
   // And over a whole image: the classifier's set is the test on the eigenvalue map.
   Fixture fx(crease());
   const Classification c = classify_pixels(fx.normals.normals, fx.graph, {});
-  const cv::Mat e = eigenvalue_map(c.tensor);
+  const cv::Mat e = eigenvalue_map(c.invariants);
   int high = 0;
   for (int v = 0; v < e.rows; ++v)
     for (int u = 0; u < e.cols; ++u) {

@@ -65,24 +65,36 @@ cv::Mat zhang_suen_thinning(const cv::Mat& mask) {
   });
   // The candidate loops are branchless (write, then advance by the condition): which
   // pixels go is data, and mispredicted branches were most of the time.
+  std::vector<uint8_t> again;  // per candidate: the next sub-iteration would remove it
   size_t removed_in_pair = 0;
   for (int iter = 0;; iter ^= 1) {
     const auto& table = kRemovable[static_cast<size_t>(iter)];
+    const auto& other = kRemovable[static_cast<size_t>(iter ^ 1)];
     removed.resize(candidates.size());
+    again.resize(candidates.size());
     size_t k = 0;
-    for (const int p : candidates) {
+    for (size_t i = 0; i < candidates.size(); ++i) {
+      const int p = candidates[i];
+      const auto code = static_cast<size_t>(code_of(p));
       removed[k] = p;
-      k += table[static_cast<size_t>(code_of(p))];
+      k += table[code];
+      again[i] = other[code];
     }
     removed.resize(k);
     for (const int p : removed) px[p] = 0;
-    // Next candidates: those that stay, and the foreground neighbours of what went.
+    // Next candidates: those that stay and that the next sub-iteration would remove if
+    // their neighbourhood stays as it is, and the foreground neighbours of what went.
+    // A pixel that neither sub-iteration removes, as things are, can go only once a
+    // neighbour goes, which queues it again: most of the band's outline, and the
+    // skeleton itself, are not visited over and over.
     next.resize(candidates.size() + 8 * removed.size());
     k = 0;
-    for (const int p : candidates) {
+    for (size_t i = 0; i < candidates.size(); ++i) {
+      const int p = candidates[i];
+      const uint8_t stay = px[p] & again[i];
       next[k] = p;
-      k += px[p];
-      queued[static_cast<size_t>(p)] = px[p];  // a candidate that stays stays queued
+      k += stay;
+      queued[static_cast<size_t>(p)] = stay;
     }
     for (const int p : removed)
       for (const int o : off) {

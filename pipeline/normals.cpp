@@ -118,9 +118,11 @@ STIPPLE_AVX2_CLONE Normals estimate_normals(const cv::Mat& disparity, const PoiG
   size_t degenerate = 0;
   for_each_window_row<kC>(g, n, row_values, [&](const WindowRow& row) {
     const size_t m = row.size;
-    for (size_t i = 0; i < m; ++i) us[i] = row.u[i];
-    for (size_t c = 0; c < kC; ++c)
-      for (size_t i = 0; i < m; ++i) sums[c * stride + i] = row.sum(i, c);
+    for (size_t i = 0; i < m; ++i) {  // a pixel's two row pointers loaded once, for all channels
+      us[i] = row.u[i];
+      const double *lo = row.lo[i], *hi = row.hi[i];
+      for (size_t c = 0; c < kC; ++c) sums[c * stride + i] = hi[c * stride] - lo[c * stride];
+    }
     fit_planes(m, stride, row.v, k, us.data(), sums.data(), out.data());
     auto* nrm = r.normals.ptr<cv::Vec3f>(row.v);
     auto* disp = r.disparity.ptr<float>(row.v);

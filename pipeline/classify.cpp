@@ -241,10 +241,11 @@ STIPPLE_AVX2_CLONE void TensorBatch::assign(const WindowRow& r) {
     u.resize(n);
     for (auto& v : c) v.resize(n);
   }
+  for (size_t i = 0; i < n; ++i) u[i] = r.u[i];
   float* __restrict i2 = c[0].data(), * __restrict i1 = c[1].data(), * __restrict i0 = c[2].data();
+  const double* __restrict xx = r.sums, * __restrict xy = xx + r.stride, * __restrict xz = xy + r.stride, * __restrict yy = xz + r.stride, * __restrict yz = yy + r.stride, * __restrict zz = yz + r.stride;
   for (size_t i = 0; i < n; ++i) {
-    u[i] = r.u[i];
-    const cv::Vec3d k = tensor_invariants(r.sum(i, 0), r.sum(i, 1), r.sum(i, 2), r.sum(i, 3), r.sum(i, 4), r.sum(i, 5));
+    const cv::Vec3d k = tensor_invariants(xx[i], xy[i], xz[i], yy[i], yz[i], zz[i]);
     i2[i] = static_cast<float>(k[0]), i1[i] = static_cast<float>(k[1]), i0[i] = static_cast<float>(k[2]);
   }
   n_ = n;
@@ -312,11 +313,6 @@ cv::Mat eigenvalue_map(const cv::Mat& invariants) {
     for (int u = 0; u < invariants.cols; ++u) row[u] = cv::Vec3f(batch.l1[u], batch.l2[u], batch.l3[u]);
   }
   return e;
-}
-
-cv::Vec3d tensor_invariants(double xx, double xy, double xz, double yy, double yz, double zz) {
-  return {xx + yy + zz, xx * yy + xx * zz + yy * zz - xy * xy - xz * xz - yz * yz,
-          xx * (yy * zz - yz * yz) - xy * (xy * zz - yz * xz) + xz * (xy * yz - yy * xz)};
 }
 
 cv::Vec3d invariant_eigenvalues(double c2, double c1, double c0) {

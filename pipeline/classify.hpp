@@ -62,7 +62,10 @@ int branches(const cv::Mat& skeleton, int u, int v);
 
 // The invariants c2 c1 c0 of the symmetric matrix [xx xy xz; xy yy yz; xz yz zz]:
 // det(l I - T) = l^3 - c2 l^2 + c1 l - c0.
-cv::Vec3d tensor_invariants(double xx, double xy, double xz, double yy, double yz, double zz);
+inline cv::Vec3d tensor_invariants(double xx, double xy, double xz, double yy, double yz, double zz) {
+  return {xx + yy + zz, xx * yy + xx * zz + yy * zz - xy * xy - xz * xz - yz * yz,
+          xx * (yy * zz - yz * yz) - xy * (xy * zz - yz * xz) + xz * (xy * yz - yy * xz)};
+}
 
 // Eigenvalues l1 >= l2 >= l3 (clamped at 0) of a symmetric positive semi-definite
 // matrix with invariants c2 c1 c0: the largest root of the characteristic polynomial

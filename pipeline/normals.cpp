@@ -109,21 +109,16 @@ STIPPLE_AVX2_CLONE Normals estimate_normals(const cv::Mat& disparity, const PoiG
         });
   };
 
-  // Column pass: a row's window sums, gathered channel by channel, then its plane fits
-  // solved together (fit_planes) and written in place.
+  // Column pass: a row's plane fits solved together (fit_planes), written in place.
   const auto stride = static_cast<size_t>(w);
-  std::vector<double> sums(kC * stride), us(stride);
+  std::vector<double> us(stride);
   std::vector<float> out(kOut * stride);
   const PlaneConstants k{q03, q13, q23, offset};
   size_t degenerate = 0;
   for_each_window_row<kC>(g, n, row_values, [&](const WindowRow& row) {
     const size_t m = row.size;
-    for (size_t i = 0; i < m; ++i) {  // a pixel's two row pointers loaded once, for all channels
-      us[i] = row.u[i];
-      const double *lo = row.lo[i], *hi = row.hi[i];
-      for (size_t c = 0; c < kC; ++c) sums[c * stride + i] = hi[c * stride] - lo[c * stride];
-    }
-    fit_planes(m, stride, row.v, k, us.data(), sums.data(), out.data());
+    for (size_t i = 0; i < m; ++i) us[i] = row.u[i];
+    fit_planes(m, row.stride, row.v, k, us.data(), row.sums, out.data());
     auto* nrm = r.normals.ptr<cv::Vec3f>(row.v);
     auto* disp = r.disparity.ptr<float>(row.v);
     std::fill(nrm, nrm + w, cv::Vec3f(0, 0, 0));

@@ -57,16 +57,16 @@ class LinePrefix {
   std::vector<double> s_;
 };
 
-// The window sums of one row's POI pixels, in a form a row-wide loop reads in order:
-// pixel i (column u[i]) has the sum of channel c at hi[i][c * stride] - lo[i][c * stride].
+// The window sums of one row's POI pixels, channel by channel, so that row-wide loops
+// read them in order: pixel i (column u[i]) has the sum of channel c at
+// sums[c * stride + i].
 struct WindowRow {
   int v = 0;
   size_t size = 0;
   const int* u = nullptr;
-  const double* const* lo = nullptr;
-  const double* const* hi = nullptr;
+  const double* sums = nullptr;
   size_t stride = 0;  // between channels
-  STIPPLE_CLONE_INLINE double sum(size_t i, size_t c) const { return hi[i][c * stride] - lo[i][c * stride]; }
+  double sum(size_t i, size_t c) const { return sums[c * stride + i]; }
 };
 
 // One row of run lengths along columns, clipped to n: out[u] = min(n, from[u] + 1)
@@ -84,10 +84,9 @@ STIPPLE_CLONE_INLINE void reach_step(int w, int n, const uint8_t* __restrict lin
 // lifted to the column pass's channels (zero for cells outside the POI). Column prefix
 // sums of those rows are kept in a ring 2n + 2 rows deep, enough for every window of
 // the row being emitted, so memory is O(w K n) instead of O(w h K) and every pass reads
-// memory in order. Channel-major rows let the caller gather a row's sums channel by
-// channel (contiguous stores). emit_row(r) gets every row, in order (WindowRow; size 0
-// where the row has no POI pixel), so that callers can fill whole output rows while
-// they are in cache.
+// memory in order. emit_row(r) gets every row, in order (WindowRow; size 0 where the
+// row has no POI pixel), so that callers can fill whole output rows while they are in
+// cache.
 template <int K, class RowValues, class EmitRow>
 STIPPLE_CLONE_INLINE void for_each_window_row(const PoiGraph& g, int n, RowValues&& row_values, EmitRow&& emit_row) {
   const int w = g.width(), h = g.height();
@@ -110,7 +109,7 @@ STIPPLE_CLONE_INLINE void for_each_window_row(const PoiGraph& g, int n, RowValue
   // instead of a modulo per pixel.
   std::vector<const double*> near(static_cast<size_t>(slots));
   std::vector<int> us(static_cast<size_t>(w));
-  std::vector<const double*> los(static_cast<size_t>(w)), his(static_cast<size_t>(w));
+  std::vector<double> sums(wk);
   int computed = 0;  // prefix rows 0..computed are in the ring
   for (int v = 0; v < h; ++v) {
     for (; computed < std::min(h, v + n + 1); ++computed) {
@@ -129,11 +128,34 @@ STIPPLE_CLONE_INLINE void for_each_window_row(const PoiGraph& g, int n, RowValue
     size_t m = 0;
     for (int u = 0; u < w; ++u) {  // every cell written, the POI ones kept
       us[m] = u;
-      los[m] = near[static_cast<size_t>(n - above[static_cast<size_t>(u)])] + u;
-      his[m] = near[static_cast<size_t>(n + down[u] + 1)] + u;
       m += in[u] != 0;
     }
-    emit_row(WindowRow{v, m, us.data(), los.data(), his.data(), static_cast<size_t>(w)});
+    // Pixel i's sums: prefix row n + down + 1 minus prefix row n - above, at its column.
+    // A run of neighbouring pixels whose columns reach n rows both ways (most of a
+    // surface) reads the same two rows side by side: channel by channel, vectorised.
+    const auto full = [&](int u) { return above[static_cast<size_t>(u)] == n && down[u] == n; };
+    const size_t stride = static_cast<size_t>(w);
+    for (size_t i = 0; i < m;) {
+      const int u0 = us[i];
+      size_t j = i;
+      while (j < m && us[j] == u0 + static_cast<int>(j - i) && full(us[j])) ++j;
+      if (j > i) {
+        const double* lo = near[0] + u0;
+        const double* hi = near[static_cast<size_t>(2 * n + 1)] + u0;
+        for (size_t c = 0; c < K; ++c) {
+          double* __restrict out = sums.data() + c * stride + i;
+          const double* __restrict a = lo + c * stride, * __restrict b = hi + c * stride;
+          for (size_t t = 0; t < j - i; ++t) out[t] = b[t] - a[t];
+        }
+        i = j;
+        continue;
+      }
+      const double* lo = near[static_cast<size_t>(n - above[static_cast<size_t>(u0)])] + u0;
+      const double* hi = near[static_cast<size_t>(n + down[u0] + 1)] + u0;
+      for (size_t c = 0; c < K; ++c) sums[c * stride + i] = hi[c * stride] - lo[c * stride];
+      ++i;
+    }
+    emit_row(WindowRow{v, m, us.data(), sums.data(), stride});
   }
 }
 

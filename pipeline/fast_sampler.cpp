@@ -303,7 +303,9 @@ std::vector<char> fine_conflicts(const Surface& surface, const SamplingGraph& g,
   size_t slots = 1;
   while (slots < 2 * m) slots *= 2;
   constexpr uint64_t kPrime[3] = {73856093, 19349663, 83492791};
+  constexpr size_t kAhead = 16;  // the samples' points are scattered over the image: cache misses
   for (size_t i = 0; i < m; ++i) {
+    if (i + kAhead < m) __builtin_prefetch(pts + g.pixel(samples[i + kAhead]));
     point[i] = pts[g.pixel(samples[i])];
     uint64_t h = 0;
     for (size_t c = 0; c < 3; ++c) {

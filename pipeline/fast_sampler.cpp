@@ -47,8 +47,7 @@ class DartPass {
                        const CancelToken* cancel, bool& cancelled) {
     std::fill(cells_.begin(), cells_.end(), Cell{kInf, -1});
     std::vector<int> samples;
-    pairs_.clear();
-    others_.clear();
+    sf_.clear();
     const float cap = s * f_max;
     for (size_t i = 0; i < darts.size(); ++i) {
       if (cancel && (i & 4095) == 0 && cancel->cancelled()) {
@@ -60,7 +59,7 @@ class DartPass {
       if (cells_[static_cast<size_t>(p)].field < sp) continue;  // within s (f_p + f_q) of some q
       const int id = static_cast<int>(samples.size());
       samples.push_back(p);
-      others_.push_back({sp, -1, 0});
+      sf_.push_back(sp);
       if (g_.block_size() == 1)
         grow<true>(p, id, -sp, cap);
       else
@@ -69,15 +68,60 @@ class DartPass {
     return samples;
   }
 
-  // The pairs met, per sample in the order met.
+  // The pairs of samples whose regions touch in the final field (Voronoi neighbours,
+  // additively weighted), each with its shortest path across their common boundary:
+  // the least d(a, x) + l + d(q, b) over the edges (x, q) from a's region into b's,
+  // where d(a, x) = G(x) + s f_a. Found after the pass rather than in each search,
+  // where every relaxation that failed against another region had to look it up.
   Neighbours neighbours(size_t samples) const {
+    struct Pair {
+      uint32_t a, b;
+      float d;
+    };
+    // The boundary's edges, each from the side of its lower sample, in node order
+    // (which reads the edge lists in memory order).
+    std::vector<Pair> edges;
+    edges.reserve(16 * samples);  // about 12 a sample (Adirondack, N = 5000): not regrown
+    for (size_t x = 0; x < cells_.size(); ++x) {
+      const int a = cells_[x].owner;
+      if (a < 0) continue;
+      const float from_a = cells_[x].field + sf_[static_cast<size_t>(a)];
+      g_.for_each_neighbour(static_cast<int>(x), [&](int q, float l) {
+        const Cell& c = cells_[static_cast<size_t>(q)];
+        if (c.owner <= a) return;  // each pair once, from its first sample
+        edges.push_back({static_cast<uint32_t>(a), static_cast<uint32_t>(c.owner),
+                         (from_a + l) + (c.field + sf_[static_cast<size_t>(c.owner)])});
+      });
+    }
+    // Grouped by the lower sample (a counting sort, node order kept within one); the
+    // first edge to each other sample makes the pair, the rest keep its shortest.
+    std::vector<uint32_t> first(samples + 1, 0);
+    for (const Pair& e : edges) ++first[e.a + 1];
+    for (size_t a = 0; a < samples; ++a) first[a + 1] += first[a];
+    std::vector<Pair> by_a(edges.size());
+    {
+      std::vector<uint32_t> fill(first.begin(), first.end() - 1);
+      for (const Pair& e : edges) by_a[fill[e.a]++] = e;
+    }
+    std::vector<Pair> pairs;
+    pairs.reserve(4 * samples);  // about 3 a sample
+    std::vector<int> met_by(samples, -1);
+    std::vector<uint32_t> slot(samples);
+    for (const Pair& e : by_a)
+      if (met_by[e.b] != static_cast<int>(e.a)) {
+        met_by[e.b] = static_cast<int>(e.a);
+        slot[e.b] = static_cast<uint32_t>(pairs.size());
+        pairs.push_back(e);
+      } else {
+        pairs[slot[e.b]].d = std::min(pairs[slot[e.b]].d, e.d);
+      }
     Neighbours nb;
     nb.offset.assign(samples + 1, 0);
-    for (const Pair& p : pairs_) ++nb.offset[p.a + 1], ++nb.offset[p.b + 1];
+    for (const Pair& p : pairs) ++nb.offset[p.a + 1], ++nb.offset[p.b + 1];
     for (size_t a = 0; a < samples; ++a) nb.offset[a + 1] += nb.offset[a];
     nb.list.resize(nb.offset[samples]);
     std::vector<uint32_t> fill(nb.offset.begin(), nb.offset.end() - 1);
-    for (const Pair& p : pairs_) {
+    for (const Pair& p : pairs) {
       nb.list[fill[p.a]++] = {static_cast<int>(p.b), p.d};
       nb.list[fill[p.b]++] = {static_cast<int>(p.a), p.d};
     }
@@ -86,16 +130,12 @@ class DartPass {
 
  private:
   // Dijkstra from `source` with start value `start` (= -s f_source): lowers the field
-  // where the new sample is the nearest (additively weighted), up to `cap`. Where its
-  // front meets another sample's region it notes the pair: d(id, other) is at most
-  // d(id, x) + l + d(q, other) over the edges (x, q) where they meet.
+  // where the new sample is the nearest (additively weighted), up to `cap`.
   template <bool kFine>
   void grow(int source, int id, float start, float cap) {
     heap_.clear();
-    contacts_.clear();
     cells_[static_cast<size_t>(source)] = {start, id};
     heap_.push(start, source);
-    const float s_id = -start;
     while (!heap_.empty()) {
       const MinHeap::Item it = heap_.pop();
       const auto node = static_cast<size_t>(it.node);
@@ -103,20 +143,10 @@ class DartPass {
       auto relax = [&](int q, float l) {
         const float val = it.key + l;
         Cell& c = cells_[static_cast<size_t>(q)];
-        const int other = c.owner;
         if (val < c.field && val < cap) {
           c = {val, id};
           heap_.push(val, q);
           if constexpr (!kFine) g_.prefetch_block_edges(q);  // popped soon: its edges are a cache miss
-        } else if (other >= 0 && other != id) {
-          Other& o = others_[static_cast<size_t>(other)];
-          const float d = (val + s_id) + (c.field + o.sf);
-          if (o.met_by != id) {  // first contact with `other` in this search
-            o = {o.sf, id, static_cast<uint32_t>(contacts_.size())};
-            contacts_.push_back({other, d});
-          } else {
-            contacts_[o.contact].d = std::min(contacts_[o.contact].d, d);
-          }
         }
       };
       if constexpr (kFine)
@@ -124,9 +154,6 @@ class DartPass {
       else
         g_.for_each_block_neighbour(it.node, relax);
     }
-    // Each pair is met only here, in the later sample's search, once per contact.
-    for (const Neighbour& c : contacts_)
-      pairs_.push_back({static_cast<uint32_t>(id), static_cast<uint32_t>(c.sample), c.d});
   }
 
   const SamplingGraph& g_;
@@ -137,18 +164,7 @@ class DartPass {
   };
   std::vector<Cell> cells_;
   MinHeap heap_;
-  std::vector<Neighbour> contacts_;
-  struct Other {
-    float sf;          // s f of the sample
-    int met_by;        // the last search that met it
-    uint32_t contact;  // and where in contacts_
-  };
-  std::vector<Other> others_;  // per sample
-  struct Pair {
-    uint32_t a, b;  // a met b in a's search
-    float d;
-  };
-  std::vector<Pair> pairs_;  // in the order met
+  std::vector<float> sf_;  // per sample: s f
 };
 
 // Removes `count` samples, the most crowded first (weight: sum over neighbours of

@@ -9,8 +9,9 @@
 //    search per dart: the pass keeps the additively weighted geodesic field
 //    G(x) = min over samples q of d(x, q) - s f_q, and a dart p conflicts iff
 //    G(p) < s f_p. Each accepted sample updates G by one Dijkstra limited to
-//    G < s f_max; where its front meets another sample's region it records the pair and
-//    their geodesic distance (Voronoi neighbours).
+//    G < s f_max. After the pass, the samples whose regions of G touch are neighbours
+//    (Voronoi neighbours, additively weighted), each pair with the shortest path
+//    across their common boundary.
 // 2. The multi-resolution graph's geodesics are approximate, so pairs that may be too
 //    close are checked on the full-resolution graph: every pair closer in 3D than
 //    s (f_a + f_b) (the geodesic is never shorter than the straight line) gets a

@@ -5,6 +5,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdlib>
 #include <fstream>
@@ -12,6 +13,7 @@
 #include <random>
 #include <sstream>
 #include <stdexcept>
+#include <string_view>
 #include <thread>
 
 #include "drivers/pfm.hpp"
@@ -74,6 +76,26 @@ Process::Process(const std::string& program, const std::vector<std::string>& arg
   const std::string stem = fs::path(program).filename().string() + "-" + std::to_string(counter++);
   out_ = log_dir / (stem + ".out");
   err_ = log_dir / (stem + ".err");
+  // Everything the child needs is built before the fork: a child of a process with
+  // threads (ZeroMQ's, the sanitizers') may only make async-signal-safe calls. An
+  // allocation there can wait forever on a lock another thread held at the fork: under
+  // ASan a daemon hung this way, before its exec, about one start in three.
+  std::vector<char*> argv{const_cast<char*>(program.c_str())};
+  for (const auto& a : args) argv.push_back(const_cast<char*>(a.c_str()));
+  argv.push_back(nullptr);
+  std::vector<char*> envp;
+  for (char** e = environ; *e; ++e) {
+    const std::string_view var(*e);
+    const bool replaced = std::any_of(env.begin(), env.end(), [&](const std::string& kv) {
+      const size_t eq = kv.find('=');
+      return var.substr(0, var.find('=')) == std::string_view(kv).substr(0, eq);
+    });
+    if (!replaced) envp.push_back(*e);
+  }
+  for (const auto& kv : env) envp.push_back(const_cast<char*>(kv.c_str()));
+  envp.push_back(nullptr);
+  sigset_t none;
+  sigemptyset(&none);
   pid_ = ::fork();
   if (pid_ < 0) throw std::runtime_error("fork failed");
   if (pid_ == 0) {
@@ -81,15 +103,8 @@ Process::Process(const std::string& program, const std::vector<std::string>& arg
     const int e = ::open(err_.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
     ::dup2(o, 1);
     ::dup2(e, 2);
-    sigset_t none;
-    sigemptyset(&none);
     sigprocmask(SIG_SETMASK, &none, nullptr);
-    for (const auto& kv : env) ::putenv(const_cast<char*>(kv.c_str()));
-    std::vector<char*> argv;
-    argv.push_back(const_cast<char*>(program.c_str()));
-    for (const auto& a : args) argv.push_back(const_cast<char*>(a.c_str()));
-    argv.push_back(nullptr);
-    ::execvp(program.c_str(), argv.data());
+    ::execvpe(program.c_str(), argv.data(), envp.data());
     ::_exit(127);
   }
 }

@@ -243,9 +243,10 @@ STIPPLE_AVX2_CLONE void TensorBatch::assign(const WindowRow& r) {
   }
   for (size_t i = 0; i < n; ++i) u[i] = r.u[i];
   float* __restrict i2 = c[0].data(), * __restrict i1 = c[1].data(), * __restrict i0 = c[2].data();
-  const double* __restrict xx = r.sums, * __restrict xy = xx + r.stride, * __restrict xz = xy + r.stride, * __restrict yy = xz + r.stride, * __restrict yz = yy + r.stride, * __restrict zz = yz + r.stride;
+  const double* t = r.sums;  // channel k of pixel i at t[k * w + i]: xx xy xz yy yz zz
+  const size_t w = r.stride;
   for (size_t i = 0; i < n; ++i) {
-    const cv::Vec3d k = tensor_invariants(xx[i], xy[i], xz[i], yy[i], yz[i], zz[i]);
+    const cv::Vec3d k = tensor_invariants(t[i], t[w + i], t[2 * w + i], t[3 * w + i], t[4 * w + i], t[5 * w + i]);
     i2[i] = static_cast<float>(k[0]), i1[i] = static_cast<float>(k[1]), i0[i] = static_cast<float>(k[2]);
   }
   n_ = n;
